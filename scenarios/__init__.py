@@ -1,0 +1,1 @@
+"""scenarios: the four thesis tasks, demonstrations, the evaluation protocol and the CLI."""

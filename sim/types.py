@@ -1,0 +1,163 @@
+"""Plain data the simulator takes and returns (no tpinfer, no scenarios).
+
+These small dataclasses are the whole interface between ``scenarios`` and
+``sim``: a scene to build, a human movement to replay, a robot plan to track,
+and the result of an episode. All positions are world coordinates in [m],
+world z up, times in [s], angles in [rad].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+#: Object kinds the scene knows (see ``assets/``).
+OBJECT_KINDS = ("cup", "tapered_cup", "bottle", "pen", "paper")
+
+
+@dataclass(frozen=True)
+class ObjectSpec:
+    """One free object on the table.
+
+    Args:
+        name: unique name; the body (and its free joint) in the compiled model
+            is called ``name`` and its sites ``name/<site>`` (e.g. ``cup_h/rim``).
+        kind: one of :data:`OBJECT_KINDS`.
+        pos: world position of the object's bottom centre, in [m] (z = the
+            table top for an object standing on the table).
+        yaw: rotation about world z, in [rad].
+        inverted: stand the object upside down (tapered cups of the tower:
+            wide end on the table).
+        fixed: weld the object to the world (the paper sheet); never used for
+            anything the robot must hold.
+    """
+
+    name: str
+    kind: str
+    pos: tuple[float, float, float]
+    yaw: float = 0.0
+    inverted: bool = False
+    fixed: bool = False
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    """A setup of the table: where the robot sits and which objects stand where.
+
+    Args:
+        robot_base: world position of the Jaco base, in [m].
+        robot_yaw: heading of the robot base about z, in [rad].
+        objects: the free objects.
+        human_seat: world position of the human (for cameras and drawing only).
+        tool: ``"pen"`` mounts a pen rigidly in the hand as a tool (signature
+            task), else None. A mounted tool is part of the robot, not an
+            object it holds.
+        markers: optional reference polylines drawn into the scene and video,
+            ``{name: (K, 3) array}`` (e.g. the true signature on the paper).
+    """
+
+    robot_base: tuple[float, float, float]
+    robot_yaw: float
+    objects: tuple[ObjectSpec, ...] = ()
+    human_seat: tuple[float, float, float] | None = None
+    tool: str | None = None
+    markers: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Carry:
+    """The human holds object ``obj`` from ``t_grasp`` to ``t_release`` [s].
+
+    While carried, the object's reference point (its centre for cups, the
+    spout for the bottle) follows the replayed hand point.
+    """
+
+    obj: str
+    t_grasp: float
+    t_release: float
+
+
+@dataclass(frozen=True)
+class HumanReplay:
+    """A human movement replayed kinematically (a mocap hand).
+
+    Args:
+        times: (T,) increasing sample times from 0, in [s].
+        points: (T, 3) the recorded point (cup centre while carrying, spout,
+            fingertip) in world coordinates, in [m].
+        carries: objects the hand carries and releases, in time order.
+        tilt: optional (T,) tilt of a carried bottle about the horizontal axis
+            perpendicular to the direction to ``pour_target`` (pouring), in [rad].
+        pour_target: optional (3,) world point the bottle pours towards.
+    """
+
+    times: np.ndarray
+    points: np.ndarray
+    carries: tuple[Carry, ...] = ()
+    tilt: np.ndarray | None = None
+    pour_target: tuple[float, float, float] | None = None
+
+
+@dataclass(frozen=True)
+class RobotPlan:
+    """A robot movement to track with differential IK.
+
+    Args:
+        times: (T,) increasing times from the robot's start, in [s].
+        points: (T, 3) world targets of the tracked point, in [m].
+        gripper: (T,) gripper command in [0, 1]; >= 0.5 closes the fingers.
+        site: which point ``points`` are: ``"pinch"`` (the hand's pinch site),
+            ``"tool"`` (the tip of a mounted tool), or ``"held"`` (the centre of
+            an object held in a top-down grasp: the pinch target is
+            ``points + held_offset``).
+        held_offset: (3,) world offset from the held object's centre to the
+            pinch site, in [m], used when ``site == "held"``.
+        yaw: hand yaw policy: ``"face_base"`` turns the hand so finger 1 faces
+            fingers 2-3 across the line from the robot base to the target, or a
+            fixed yaw in [rad].
+        compensate_in_hand: declared option: correct the placement from the
+            held object's simulated pose in the hand (it shifts 1-6 mm at
+            grasp). Never uses any true target position.
+    """
+
+    times: np.ndarray
+    points: np.ndarray
+    gripper: np.ndarray
+    site: str = "held"
+    held_offset: tuple[float, float, float] = (0.0, 0.0, 0.02)
+    yaw: str | float = "face_base"
+    compensate_in_hand: bool = False
+
+
+@dataclass
+class EpisodeResult:
+    """What an episode returns. A failed episode is a result, never a crash.
+
+    Attributes:
+        predicates: ``{name: bool}`` every physical predicate evaluated.
+        success: all predicates true and no failure.
+        failure: None, or a short reason ("unreachable target ...",
+            "ik failure ...", "physics diverged at t=...").
+        object_poses: final ``{name: (7,) [x y z qw qx qy qz]}``.
+        ee_trajectory: (K, 3) executed tracked-point positions during the plan.
+        ee_times: (K,) their times from the robot's start, in [s].
+        sim_time_s: simulated time, in [s].
+        wall_time_s: wall-clock time of the episode, in [s].
+        physics_steps: number of ``mj_step`` calls.
+        warnings: count of MuJoCo warnings raised during the episode.
+        info: extras (tracking error, trace error, ...).
+    """
+
+    predicates: dict[str, bool] = field(default_factory=dict)
+    success: bool = False
+    failure: str | None = None
+    object_poses: dict[str, np.ndarray] = field(default_factory=dict)
+    ee_trajectory: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    ee_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sim_time_s: float = 0.0
+    wall_time_s: float = 0.0
+    physics_steps: int = 0
+    warnings: int = 0
+    info: dict[str, Any] = field(default_factory=dict)

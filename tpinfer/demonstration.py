@@ -1,0 +1,211 @@
+"""Demonstrations, predictions and time normalisation.
+
+A trajectory is a float64 (T, D) array, D = 2 or 3. Methods work on
+time-normalised trajectories of ``T = 200`` steps (the thesis' resolution,
+:data:`DEFAULT_STEPS`); :func:`resample` brings any recording there.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from tpinfer._validate import as_trajectory, require_finite
+from tpinfer.errors import InsufficientDataError, ShapeError, UnknownFrameError
+from tpinfer.frames import Frame
+
+#: Time steps of a time-normalised trajectory (the thesis uses 200).
+DEFAULT_STEPS = 200
+
+
+def resample(x, steps: int = DEFAULT_STEPS) -> np.ndarray:
+    """Resample a (T', D) (or (T',)) array to ``steps`` samples on normalised time [0, 1].
+
+    Linear interpolation between the samples; the first and last samples are
+    kept exactly.
+    """
+    arr = np.asarray(x, dtype=np.float64)
+    if arr.ndim not in (1, 2) or arr.shape[0] < 2:
+        raise ShapeError(f"resample: expected a (T, D) or (T,) array with T >= 2, got shape {arr.shape}")
+    if steps < 2:
+        raise ShapeError(f"resample: steps must be >= 2, got {steps}")
+    require_finite(arr, "resample input")
+    src = np.linspace(0.0, 1.0, arr.shape[0])
+    dst = np.linspace(0.0, 1.0, steps)
+    if arr.ndim == 1:
+        return np.interp(dst, src, arr)
+    return np.stack([np.interp(dst, src, arr[:, d]) for d in range(arr.shape[1])], axis=1)
+
+
+def _as_frames(frames, dim: int, who: str) -> dict[str, Frame]:
+    if not isinstance(frames, Mapping) or not frames:
+        raise ShapeError(f"{who}: frames must be a non-empty mapping {{name: Frame}}")
+    out: dict[str, Frame] = {}
+    for name, fr in frames.items():
+        if not isinstance(fr, Frame):
+            raise ShapeError(f"{who}: frames[{name!r}] must be a tpinfer.Frame, got {type(fr).__name__}")
+        if fr.dim != dim:
+            raise ShapeError(f"{who}: frames[{name!r}] has D = {fr.dim} but the trajectories have D = {dim}")
+        out[str(name)] = fr
+    return out
+
+
+@dataclass(eq=False)
+class Demonstration:
+    """One recorded (or generated) interaction.
+
+    Args:
+        human: (T, D) human trajectory (hand, cup centre, spout...) in world
+            coordinates, in [m].
+        robot: (T, D) robot end-effector trajectory in world coordinates, in [m].
+        frames: ``{name: Frame}`` task parameters of this demonstration
+            (``"human"``, ``"robot"``, ``"object"``, ...).
+        gripper: (T,) robot gripper command in [0, 1] (0 open, 1 closed); zeros
+            when omitted.
+        duration: real duration of the movement in [s] (None when unknown).
+        meta: free-form metadata (position, demo index, events such as
+            ``{"events": {"human_grasp": 0.1, "human_release": 0.8}}`` as
+            fractions of normalised time...).
+
+    ``human`` and ``robot`` must have the same T and D.
+    """
+
+    human: np.ndarray
+    robot: np.ndarray
+    frames: dict[str, Frame]
+    gripper: np.ndarray | None = None
+    duration: float | None = None
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        who = f"Demonstration{self._label()}"
+        self.human = as_trajectory(self.human, f"{who}.human")
+        self.robot = as_trajectory(self.robot, f"{who}.robot")
+        if self.human.shape != self.robot.shape:
+            raise ShapeError(
+                f"{who}: human {self.human.shape} and robot {self.robot.shape} must have the same "
+                "(T, D); resample both to the same number of steps"
+            )
+        self.frames = _as_frames(self.frames, self.dim, who)
+        if self.gripper is None:
+            self.gripper = np.zeros(self.steps)
+        else:
+            g = np.asarray(self.gripper, dtype=np.float64).reshape(-1)
+            if g.shape != (self.steps,):
+                raise ShapeError(f"{who}.gripper: expected shape ({self.steps},), got {np.shape(self.gripper)}")
+            require_finite(g, f"{who}.gripper")
+            if g.min() < 0.0 or g.max() > 1.0:
+                raise ShapeError(f"{who}.gripper: values must lie in [0, 1] (0 open, 1 closed)")
+            self.gripper = g
+        if self.duration is not None:
+            d = float(self.duration)
+            if not np.isfinite(d) or d <= 0:
+                raise ShapeError(f"{who}.duration: must be a positive number of seconds, got {self.duration}")
+            self.duration = d
+        self.meta = dict(self.meta or {})
+
+    def _label(self) -> str:
+        meta = getattr(self, "meta", None) or {}
+        if "name" in meta:
+            return f"[{meta['name']}]"
+        return ""
+
+    @property
+    def steps(self) -> int:
+        """Number of time steps T."""
+        return self.human.shape[0]
+
+    @property
+    def dim(self) -> int:
+        """Spatial dimension D."""
+        return self.human.shape[1]
+
+    def frame(self, name: str) -> Frame:
+        """The frame ``name``, or :class:`UnknownFrameError` listing the ones present."""
+        try:
+            return self.frames[name]
+        except KeyError:
+            raise UnknownFrameError(
+                f"Demonstration{self._label()}: no frame {name!r}; it has {sorted(self.frames)}"
+            ) from None
+
+    def resampled(self, steps: int = DEFAULT_STEPS) -> Demonstration:
+        """A copy on ``steps`` time-normalised samples (gripper by nearest sample)."""
+        if steps == self.steps:
+            return self
+        src = np.linspace(0.0, 1.0, self.steps)
+        dst = np.linspace(0.0, 1.0, steps)
+        g = self.gripper[np.clip(np.searchsorted(src, dst), 0, self.steps - 1)]
+        return Demonstration(
+            resample(self.human, steps), resample(self.robot, steps), dict(self.frames),
+            g, self.duration, dict(self.meta),
+        )
+
+
+@dataclass(eq=False)
+class Prediction:
+    """What a method predicts from a human movement.
+
+    Attributes:
+        robot: (T, D) predicted robot trajectory in world coordinates, in [m].
+        robot_cov: (T, D, D) its covariance per step, in [m^2].
+        frames: the frames the method used or inferred, ``{name: Frame}``
+            (empty for methods that infer none).
+        gripper: (T,) gripper schedule in [0, 1].
+        info: method-specific extras (residuals, responsibilities, phase...).
+    """
+
+    robot: np.ndarray
+    robot_cov: np.ndarray
+    frames: dict[str, Frame] = field(default_factory=dict)
+    gripper: np.ndarray | None = None
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.robot = as_trajectory(self.robot, "Prediction.robot")
+        T, D = self.robot.shape
+        self.robot_cov = np.asarray(self.robot_cov, dtype=np.float64)
+        if self.robot_cov.shape != (T, D, D):
+            raise ShapeError(f"Prediction.robot_cov: expected shape {(T, D, D)}, got {self.robot_cov.shape}")
+        require_finite(self.robot_cov, "Prediction.robot_cov")
+        self.gripper = np.zeros(T) if self.gripper is None else np.asarray(self.gripper, dtype=np.float64)
+        if self.gripper.shape != (T,):
+            raise ShapeError(f"Prediction.gripper: expected shape ({T},), got {self.gripper.shape}")
+        require_finite(self.gripper, "Prediction.gripper")
+
+
+def check_demonstrations(
+    demos: Sequence[Demonstration], *, min_count: int = 2, frames: Sequence[str] = ()
+) -> tuple[int, int]:
+    """Validate a training set; return its (T, D).
+
+    All demonstrations must be :class:`Demonstration` objects with the same T
+    and D, at least ``min_count`` of them, and each must carry the ``frames``
+    named.
+    """
+    demos = list(demos) if not isinstance(demos, Demonstration) else [demos]
+    if len(demos) < min_count:
+        raise InsufficientDataError(
+            f"need at least {min_count} demonstrations to fit, got {len(demos)}"
+        )
+    for i, d in enumerate(demos):
+        if not isinstance(d, Demonstration):
+            raise ShapeError(f"demonstration {i}: expected a tpinfer.Demonstration, got {type(d).__name__}")
+    T, D = demos[0].steps, demos[0].dim
+    for i, d in enumerate(demos):
+        if d.dim != D:
+            raise ShapeError(f"demonstration {i}: D = {d.dim} but demonstration 0 has D = {D}")
+        if d.steps != T:
+            raise ShapeError(
+                f"demonstration {i}: {d.steps} steps but demonstration 0 has {T}; "
+                "resample all to the same length (tpinfer.resample or Demonstration.resampled)"
+            )
+        for name in frames:
+            if name not in d.frames:
+                raise UnknownFrameError(
+                    f"demonstration {i}: missing frame {name!r} (it has {sorted(d.frames)})"
+                )
+    return T, D

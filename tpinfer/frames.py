@@ -1,0 +1,128 @@
+"""Task frames (task parameters): ``x_world = A @ x_local + b``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from tpinfer._validate import require_finite
+from tpinfer.errors import NotARotationError, ShapeError, SingularFrameError
+
+#: Condition number above which ``A`` is treated as singular.
+MAX_CONDITION = 1e10
+#: Tolerance of the rotation check on ``A.T @ A - I`` and ``det(A) - 1``.
+ROTATION_TOL = 1e-6
+
+
+@dataclass(frozen=True, eq=False)
+class Frame:
+    """A task frame mapping local to world coordinates, ``x_world = A @ x_local + b``.
+
+    Args:
+        A: (D, D) invertible matrix; a rotation in the tasks, any invertible
+            matrix for recorded data (scaled or mirrored frames).
+        b: (D,) origin of the frame in world coordinates, in [m].
+
+    D is 2 or 3. Arrays are copied, converted to float64 and made read-only.
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+
+    def __post_init__(self) -> None:
+        A = np.array(self.A, dtype=np.float64)
+        b = np.array(self.b, dtype=np.float64).reshape(-1) if np.ndim(self.b) else None
+        if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] not in (2, 3):
+            raise ShapeError(f"Frame: A must be a square (D, D) matrix with D = 2 or 3, got shape {A.shape}")
+        if b is None or b.shape != (A.shape[0],):
+            raise ShapeError(
+                f"Frame: b must have shape ({A.shape[0]},) to match A {A.shape}, "
+                f"got shape {np.shape(self.b)}"
+            )
+        require_finite(A, "Frame.A")
+        require_finite(b, "Frame.b")
+        cond = np.linalg.cond(A)
+        if not np.isfinite(cond) or cond > MAX_CONDITION:
+            raise SingularFrameError(
+                f"Frame: A is singular or near-singular (condition number {cond:.3g}); "
+                "pass an invertible matrix"
+            )
+        A.setflags(write=False)
+        b.setflags(write=False)
+        object.__setattr__(self, "A", A)
+        object.__setattr__(self, "b", b)
+
+    @property
+    def dim(self) -> int:
+        """Dimension D of the frame."""
+        return self.A.shape[0]
+
+    @classmethod
+    def identity(cls, dim: int = 3) -> Frame:
+        """The world frame itself."""
+        return cls(np.eye(dim), np.zeros(dim))
+
+    @classmethod
+    def from_yaw(cls, yaw: float, b, dim: int = 3) -> Frame:
+        """A frame rotated by ``yaw`` [rad] about z (or the plane normal for D = 2) at ``b``."""
+        c, s = np.cos(yaw), np.sin(yaw)
+        A = np.eye(dim)
+        A[:2, :2] = [[c, -s], [s, c]]
+        return cls(A, b)
+
+    def is_rotation(self, tol: float = ROTATION_TOL) -> bool:
+        """True when ``A`` is orthonormal with determinant +1 (within ``tol``)."""
+        eye = np.eye(self.dim)
+        return bool(
+            np.abs(self.A.T @ self.A - eye).max() <= tol and abs(np.linalg.det(self.A) - 1.0) <= tol
+        )
+
+    def require_rotation(self, name: str = "frame", tol: float = ROTATION_TOL) -> Frame:
+        """Return ``self`` if ``A`` is a rotation, else raise :class:`NotARotationError`."""
+        if not self.is_rotation(tol):
+            det = np.linalg.det(self.A)
+            ortho = np.abs(self.A.T @ self.A - np.eye(self.dim)).max()
+            raise NotARotationError(
+                f"{name}: A is not a rotation (det {det:.4g}, max |A^T A - I| {ortho:.3g}); "
+                "this method needs orthonormal frames with det +1: re-orthonormalise the "
+                "recorded frame or use a method that accepts general frames"
+            )
+        return self
+
+    def apply(self, x) -> np.ndarray:
+        """Map local points (..., D) to world: ``A @ x + b``."""
+        x = np.asarray(x, dtype=np.float64)
+        return x @ self.A.T + self.b
+
+    def apply_inverse(self, x) -> np.ndarray:
+        """Map world points (..., D) to local: ``A^-1 (x - b)``."""
+        x = np.asarray(x, dtype=np.float64)
+        return (x - self.b) @ np.linalg.inv(self.A).T
+
+    def apply_cov(self, cov) -> np.ndarray:
+        """Map local covariances (..., D, D) to world: ``A Σ A^T`` (eq 3.4, corrected)."""
+        cov = np.asarray(cov, dtype=np.float64)
+        return self.A @ cov @ self.A.T
+
+    def inverse(self) -> Frame:
+        """The frame mapping world to local: ``x_local = A^-1 x_world - A^-1 b``."""
+        Ainv = np.linalg.inv(self.A)
+        return Frame(Ainv, -Ainv @ self.b)
+
+    def compose(self, other: Frame) -> Frame:
+        """``self ∘ other``: first ``other`` then ``self`` (``x -> A1 (A2 x + b2) + b1``)."""
+        if other.dim != self.dim:
+            raise ShapeError(f"Frame.compose: dimensions differ ({self.dim} vs {other.dim})")
+        return Frame(self.A @ other.A, self.A @ other.b + self.b)
+
+    def yaw(self) -> float:
+        """Rotation angle about z [rad] of the first two axes (meaningful for planar rotations)."""
+        return float(np.arctan2(self.A[1, 0], self.A[0, 0]))
+
+    def allclose(self, other: Frame, atol: float = 1e-9) -> bool:
+        """True when both ``A`` and ``b`` agree within ``atol``."""
+        return bool(np.allclose(self.A, other.A, atol=atol) and np.allclose(self.b, other.b, atol=atol))
+
+    def __repr__(self) -> str:
+        return f"Frame(A={np.array2string(self.A, precision=4)}, b={np.array2string(self.b, precision=4)})"
