@@ -1,0 +1,117 @@
+"""Gaussian utilities: regularisation (eq 3.1), log-density (eq 3.2), product (eq 3.5-3.6),
+conditioning (eq 2.20-2.21). All vectorised over leading batch axes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tpinfer.errors import ParameterError, ShapeError
+
+
+def regularize_covariance(cov: np.ndarray, *, n_keep: int | None = None, reg: float = 1e-3) -> np.ndarray:
+    """Eq 3.1: keep the ``n_keep`` largest eigen-components and add ``reg * I``.
+
+    ``Σ = V D Vᵀ + λ I`` with D, V the ``n_keep`` largest eigenvalues and their
+    eigenvectors (all of them when ``n_keep`` is None). ``reg`` (λ) is in the
+    units of the covariance, [m^2] for positions (thesis: 1e-3).
+
+    Args:
+        cov: (..., D, D) symmetric covariances.
+        n_keep: number of eigen-components kept, 1 <= n_keep <= D, or None for all.
+        reg: λ >= 0 added on the diagonal.
+    """
+    cov = np.asarray(cov, dtype=np.float64)
+    if cov.ndim < 2 or cov.shape[-1] != cov.shape[-2]:
+        raise ShapeError(f"regularize_covariance: expected (..., D, D), got {cov.shape}")
+    D = cov.shape[-1]
+    if reg < 0 or not np.isfinite(reg):
+        raise ParameterError(f"regularize_covariance: reg (λ) must be a finite number >= 0, got {reg}")
+    if n_keep is not None and not 1 <= n_keep <= D:
+        raise ParameterError(f"regularize_covariance: n_keep must be in [1, {D}] or None, got {n_keep}")
+    sym = 0.5 * (cov + np.swapaxes(cov, -1, -2))
+    evals, evecs = np.linalg.eigh(sym)  # ascending
+    evals = np.clip(evals, 0.0, None)
+    if n_keep is not None and n_keep < D:
+        evals[..., : D - n_keep] = 0.0
+    out = (evecs * evals[..., None, :]) @ np.swapaxes(evecs, -1, -2)
+    return out + reg * np.eye(D)
+
+
+def gaussian_logpdf(x: np.ndarray, mean: np.ndarray, cov: np.ndarray) -> np.ndarray:
+    """Log of eq 3.2, ``log N(x | μ, Σ)``, broadcast over leading axes.
+
+    Args:
+        x: (..., D) points; mean: (..., D); cov: (..., D, D) positive definite.
+    Returns:
+        (...,) log-densities.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    mean = np.asarray(mean, dtype=np.float64)
+    cov = np.asarray(cov, dtype=np.float64)
+    D = x.shape[-1]
+    chol = np.linalg.cholesky(cov)
+    diff = np.broadcast_to(x - mean, np.broadcast_shapes((x - mean).shape, cov.shape[:-1]))
+    sol = np.linalg.solve(chol, diff[..., None])[..., 0]
+    maha = np.sum(sol**2, axis=-1)
+    logdet = 2.0 * np.sum(np.log(np.diagonal(chol, axis1=-2, axis2=-1)), axis=-1)
+    return -0.5 * (maha + logdet + D * np.log(2.0 * np.pi))
+
+
+def gaussian_product(means: np.ndarray, covs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Product of P Gaussians, eq 3.5 and 3.6, vectorised over leading axes.
+
+    ``Σ = (Σ_j Σ_j⁻¹)⁻¹`` and ``μ = Σ Σ_j Σ_j⁻¹ μ_j``.
+
+    Args:
+        means: (P, ..., D); covs: (P, ..., D, D) positive definite.
+    Returns:
+        (mean (..., D), cov (..., D, D)).
+    """
+    means = np.asarray(means, dtype=np.float64)
+    covs = np.asarray(covs, dtype=np.float64)
+    if covs.shape[:-1] != means.shape or covs.shape[-1] != means.shape[-1]:
+        raise ShapeError(f"gaussian_product: means {means.shape} and covs {covs.shape} do not match")
+    precs = np.linalg.inv(covs)
+    prec = precs.sum(axis=0)
+    info = np.einsum("p...ij,p...j->...i", precs, means)
+    cov = np.linalg.inv(prec)
+    mean = np.einsum("...ij,...j->...i", cov, info)
+    cov = 0.5 * (cov + np.swapaxes(cov, -1, -2))
+    return mean, cov
+
+
+def condition_gaussian(
+    mean: np.ndarray, cov: np.ndarray, obs_idx: np.ndarray, obs: np.ndarray, obs_noise: np.ndarray | float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Condition a joint Gaussian on observed components, eq 2.20 and 2.21.
+
+    With ``x = [x_u, x_o]``: ``μ_u|o = μ_u + Σ_uo (Σ_oo + Σ_D)⁻¹ (x_o - μ_o)`` and
+    ``Σ_u|o = Σ_uu - Σ_uo (Σ_oo + Σ_D)⁻¹ Σ_ou``; ``Σ_D`` is optional observation
+    noise (scalar variance or a matrix over the observed components).
+
+    Args:
+        mean: (n,); cov: (n, n); obs_idx: indices of the observed components;
+        obs: their observed values; obs_noise: scalar or (k, k).
+    Returns:
+        (mean, cov) of the unobserved components, in index order.
+    """
+    mean = np.asarray(mean, dtype=np.float64)
+    cov = np.asarray(cov, dtype=np.float64)
+    obs_idx = np.asarray(obs_idx, dtype=np.intp)
+    obs = np.asarray(obs, dtype=np.float64)
+    n = mean.shape[0]
+    if cov.shape != (n, n) or obs.shape != obs_idx.shape:
+        raise ShapeError(
+            f"condition_gaussian: mean {mean.shape}, cov {cov.shape}, obs_idx {obs_idx.shape}, obs {obs.shape}"
+        )
+    mask = np.ones(n, dtype=bool)
+    mask[obs_idx] = False
+    un = np.flatnonzero(mask)
+    s_oo = cov[np.ix_(obs_idx, obs_idx)] + (np.eye(len(obs_idx)) * obs_noise if np.ndim(obs_noise) == 0
+                                            else np.asarray(obs_noise, dtype=np.float64))
+    s_uo = cov[np.ix_(un, obs_idx)]
+    gain = np.linalg.solve(s_oo, s_uo.T).T
+    mu = mean[un] + gain @ (obs - mean[obs_idx])
+    sig = cov[np.ix_(un, un)] - gain @ s_uo.T
+    return mu, 0.5 * (sig + sig.T)
