@@ -6,11 +6,13 @@ benchmark methods, all with one ``fit`` / ``predict`` API returning a
 :class:`Prediction`.
 """
 
+from tpinfer.baselines import MeanTrajectory
 from tpinfer.demonstration import (
     DEFAULT_STEPS,
     Demonstration,
     Prediction,
     check_demonstrations,
+    gripper_schedule,
     resample,
 )
 from tpinfer.errors import (
@@ -27,6 +29,10 @@ from tpinfer.errors import (
     UnknownFrameError,
 )
 from tpinfer.frames import Frame
+from tpinfer.metrics import event_step, jerk, rmse, task_point_error
+from tpinfer.procrustes import ProcrustesResult, procrustes
+from tpinfer.task_driven import TaskDrivenModel
+from tpinfer.tp_inference import TPInference, retrieve
 
 __version__ = "0.1.0"
 
@@ -36,7 +42,18 @@ __all__ = [
     "Frame",
     "Prediction",
     "check_demonstrations",
+    "gripper_schedule",
     "resample",
+    "ProcrustesResult",
+    "procrustes",
+    "TaskDrivenModel",
+    "TPInference",
+    "retrieve",
+    "MeanTrajectory",
+    "event_step",
+    "jerk",
+    "rmse",
+    "task_point_error",
     "TPInferError",
     "ShapeError",
     "NonFiniteError",

@@ -136,9 +136,10 @@ class Demonstration:
         """A copy on ``steps`` time-normalised samples (gripper by nearest sample)."""
         if steps == self.steps:
             return self
-        src = np.linspace(0.0, 1.0, self.steps)
-        dst = np.linspace(0.0, 1.0, steps)
-        g = self.gripper[np.clip(np.searchsorted(src, dst), 0, self.steps - 1)]
+        # nearest original sample on normalised time (not the next one: searchsorted
+        # would shift every switch of the gripper late by up to one sample)
+        near = np.rint(np.linspace(0.0, self.steps - 1, steps)).astype(np.intp)
+        g = self.gripper[near]
         return Demonstration(
             resample(self.human, steps), resample(self.robot, steps), dict(self.frames),
             g, self.duration, dict(self.meta),
@@ -175,6 +176,24 @@ class Prediction:
         if self.gripper.shape != (T,):
             raise ShapeError(f"Prediction.gripper: expected shape ({T},), got {self.gripper.shape}")
         require_finite(self.gripper, "Prediction.gripper")
+
+
+def gripper_schedule(demos: Sequence[Demonstration], threshold: float = 0.5) -> np.ndarray:
+    """The gripper schedule of a training set: per-step mean command, thresholded.
+
+    Returns a (T,) array of 0.0 (open) and 1.0 (closed): 1 where the mean of the
+    demonstrations' gripper commands is >= ``threshold``. Demonstrations must
+    share T (see :func:`check_demonstrations`).
+    """
+    demos = [demos] if isinstance(demos, Demonstration) else list(demos)
+    if not demos:
+        raise InsufficientDataError("gripper_schedule: got no demonstrations")
+    T = demos[0].steps
+    for i, d in enumerate(demos):
+        if d.steps != T:
+            raise ShapeError(f"gripper_schedule: demonstration {i} has {d.steps} steps, demonstration 0 has {T}")
+    mean = np.mean([d.gripper for d in demos], axis=0)
+    return (mean >= threshold).astype(np.float64)
 
 
 def check_demonstrations(

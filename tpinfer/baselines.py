@@ -1,0 +1,62 @@
+"""Baselines: the floor every inference method must beat."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from tpinfer._validate import as_trajectory
+from tpinfer.demonstration import Demonstration, Prediction, check_demonstrations, gripper_schedule
+from tpinfer.errors import NotFittedError, ParameterError, ShapeError
+from tpinfer.frames import Frame
+
+
+class MeanTrajectory:
+    """The training mean of the robot's movement, whatever the human does (no inference).
+
+    Args:
+        reg: variance added to the per-step training covariance, in [m²], so that
+            it is positive definite (default 1e-6 m², a 1 mm standard deviation).
+        gripper_threshold: the gripper schedule is the per-step training mean of
+            the gripper command thresholded at this value.
+
+    Fitted attributes: ``mean_`` (T, D) in [m], ``cov_`` (T, D, D) in [m²]
+    (unbiased sample covariance + ``reg`` I), ``gripper_`` (T,), ``steps_``, ``dim_``.
+    """
+
+    def __init__(self, reg: float = 1e-6, gripper_threshold: float = 0.5) -> None:
+        self.reg = reg
+        self.gripper_threshold = gripper_threshold
+
+    def fit(self, demos: Sequence[Demonstration]) -> MeanTrajectory:
+        """Store the mean and covariance of the training robot trajectories; return self."""
+        if not (np.isfinite(self.reg) and self.reg >= 0):
+            raise ParameterError(f"MeanTrajectory: reg must be a finite number >= 0 in [m²], got {self.reg!r}")
+        if not 0.0 <= float(self.gripper_threshold) <= 1.0:
+            raise ParameterError(f"MeanTrajectory: gripper_threshold must be in [0, 1], got {self.gripper_threshold}")
+        demos = [demos] if isinstance(demos, Demonstration) else list(demos)
+        T, D = check_demonstrations(demos, min_count=2)
+        R = np.stack([d.robot for d in demos])
+        self.mean_ = R.mean(axis=0)
+        diff = R - self.mean_
+        self.cov_ = np.einsum("ntd,nte->tde", diff, diff) / (len(demos) - 1) + self.reg * np.eye(D)
+        self.gripper_ = gripper_schedule(demos, threshold=float(self.gripper_threshold))
+        self.steps_, self.dim_ = T, D
+        return self
+
+    def predict(self, human, known_frames: Mapping[str, Frame] | None = None) -> Prediction:
+        """The training mean; ``human`` is only checked for shape, ``known_frames`` ignored."""
+        if not hasattr(self, "mean_"):
+            raise NotFittedError("MeanTrajectory: call fit(demos) before predict")
+        h = as_trajectory(human, "MeanTrajectory: human")
+        if h.shape != (self.steps_, self.dim_):
+            raise ShapeError(
+                f"MeanTrajectory: human has shape {h.shape} but the model was fitted on "
+                f"({self.steps_}, {self.dim_}); resample the movement to the training length"
+            )
+        return Prediction(robot=self.mean_.copy(), robot_cov=self.cov_.copy(), frames={},
+                          gripper=self.gripper_.copy(), info={})
+
+
+__all__ = ["MeanTrajectory"]

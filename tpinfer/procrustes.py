@@ -1,0 +1,219 @@
+"""Weighted Procrustes analysis (thesis §2.2, eq 2.2-2.12).
+
+Finds the similarity transform that best maps a source point set onto a
+target point set (Schönemann 1966; Sorkine 2009; Dryden & Mardia ch. 5):
+
+    minimise  Σ_n w_n || y_n - (s A x_n + b) ||²
+
+over a rotation ``A`` (det +1; an orthogonal matrix when ``reflection=True``;
+a rotation about one coordinate axis when ``planar_axis`` is given), a
+translation ``b`` and, with ``scaling=True``, a scale ``s > 0`` (full Procrustes
+superimposition, eq 2.8-2.12; otherwise ``s = 1``, partial superimposition,
+eq 2.4-2.7). The weights are normalised to sum 1 (thesis, after eq 2.7).
+
+Row-vector convention of the thesis (``Y ≈ X A``) versus ours: we map column
+vectors, ``y ≈ A x``, so our ``A`` is the transpose of the thesis' ``A``; with
+the weighted cross-covariance ``M = Σ_n w_n ỹ_n x̃_nᵀ = U S Vᵀ`` the optimum is
+``A = U diag(1, .., 1, d) Vᵀ`` with ``d = sign det(U Vᵀ)`` (eq 2.3) and
+``s = tr(Aᵀ M) / Σ_n w_n ||x̃_n||²`` (eq 2.12), ``b = μ_y - s A μ_x`` (eq 2.7).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from tpinfer._validate import require_finite
+from tpinfer.errors import DegenerateInputError, ParameterError, ShapeError
+
+#: A singular value of the cross-covariance below ``RANK_RTOL * sqrt(var_x var_y)``
+#: counts as zero when deciding whether the rotation is determined.
+RANK_RTOL = 1e-8
+#: A point set whose weighted variance is below ``SPREAD_RTOL² * (1 + mean ||x||²)``
+#: counts as "all points equal".
+SPREAD_RTOL = 1e-10
+
+_AXES = {"x": 0, "y": 1, "z": 2}
+
+
+@dataclass(frozen=True)
+class ProcrustesResult:
+    """Result of :func:`procrustes`: ``target ≈ scale * A @ source + b``.
+
+    Attributes:
+        A: (D, D) rotation (orthogonal with det -1 allowed only with ``reflection=True``).
+        b: (D,) translation, in the units of the target ([m]).
+        scale: uniform scale s > 0 (1.0 unless ``scaling=True``).
+        residual: weighted mean squared error ``Σ_n w_n ||y_n - (s A x_n + b)||²``
+            with the normalised weights (Σ w_n = 1), in target units squared ([m²]).
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+    scale: float
+    residual: float
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """``scale * A``, the linear part of the fitted map (a frame's ``A``)."""
+        return self.scale * self.A
+
+    def apply(self, x) -> np.ndarray:
+        """Map source points (..., D) with the fitted transform."""
+        return self.scale * np.asarray(x, dtype=np.float64) @ self.A.T + self.b
+
+
+def _axis_index(planar_axis, dim: int) -> int | None:
+    if planar_axis is None:
+        return None
+    if dim != 3:
+        raise ParameterError(f"procrustes: planar_axis needs D = 3 points, got D = {dim}; pass planar_axis=None")
+    if isinstance(planar_axis, str):
+        key = planar_axis.lower()
+        if key not in _AXES:
+            raise ParameterError(f"procrustes: planar_axis must be 'x', 'y', 'z' or 0-2, got {planar_axis!r}")
+        return _AXES[key]
+    if isinstance(planar_axis, bool) or not isinstance(planar_axis, int | np.integer) or not 0 <= planar_axis <= 2:
+        raise ParameterError(f"procrustes: planar_axis must be 'x', 'y', 'z' or 0-2, got {planar_axis!r}")
+    return int(planar_axis)
+
+
+def _validate(source, target, weights) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    X = np.asarray(source, dtype=np.float64)
+    Y = np.asarray(target, dtype=np.float64)
+    if X.ndim != 2 or X.shape[1] not in (2, 3):
+        raise ShapeError(f"procrustes: source must be an (N, D) array with D = 2 or 3, got shape {X.shape}")
+    if Y.shape != X.shape:
+        raise ShapeError(f"procrustes: target shape {Y.shape} must equal source shape {X.shape} (paired points)")
+    require_finite(X, "procrustes source")
+    require_finite(Y, "procrustes target")
+    if weights is None:
+        w = np.ones(X.shape[0])
+    else:
+        w = np.asarray(weights, dtype=np.float64).reshape(-1)
+        if w.shape != (X.shape[0],):
+            raise ShapeError(f"procrustes: weights must have shape ({X.shape[0]},), got {np.shape(weights)}")
+        require_finite(w, "procrustes weights")
+        if (w < 0).any():
+            raise DegenerateInputError(
+                f"procrustes: weights must be >= 0, got {int((w < 0).sum())} negative value(s) "
+                f"(min {w.min():.3g}); pass non-negative weights"
+            )
+    return X, Y, w
+
+
+def procrustes(
+    source,
+    target,
+    weights=None,
+    *,
+    scaling: bool = False,
+    reflection: bool = False,
+    planar_axis: str | int | None = None,
+) -> ProcrustesResult:
+    """Weighted Procrustes superimposition of ``source`` onto ``target`` (eq 2.2-2.12).
+
+    Minimises ``Σ_n w_n || target_n - (scale * A @ source_n + b) ||²``.
+
+    Args:
+        source: (N, D) points X (the thesis' local-frame data), D = 2 or 3.
+        target: (N, D) points Y paired row by row with ``source`` (world data).
+        weights: (N,) non-negative weights, normalised here to sum 1; uniform when None.
+        scaling: fit a uniform scale (full Procrustes superimposition, eq 2.8-2.12).
+        reflection: allow an orthogonal ``A`` with det -1 (no determinant correction,
+            eq 2.3); by default ``A`` is a proper rotation.
+        planar_axis: "x", "y", "z" or 0-2 (D = 3 only): restrict ``A`` to rotations
+            about that coordinate axis (e.g. "z" for objects standing on a table).
+
+    Returns:
+        :class:`ProcrustesResult` with ``A``, ``b``, ``scale`` and ``residual``.
+
+    Raises:
+        ShapeError, NonFiniteError: bad arrays.
+        DegenerateInputError: negative or all-zero weights, all (positively weighted)
+            source or target points equal, or points that leave the rotation
+            undetermined: fewer than D-1 (D with ``reflection``) non-zero singular
+            values of the weighted cross-covariance, e.g. collinear points in 3-D.
+            With ``planar_axis`` collinear points are fine (a rotation about a fixed
+            axis is determined by one direction) unless they are all parallel to
+            the axis (or the projections onto the plane are all equal).
+        ParameterError: ``planar_axis`` invalid or combined with ``reflection``.
+    """
+    X, Y, w = _validate(source, target, weights)
+    axis = _axis_index(planar_axis, X.shape[1])
+    if axis is not None and reflection:
+        raise ParameterError("procrustes: planar_axis and reflection=True cannot be combined; choose one")
+    total = w.sum()
+    if not total > 0:
+        raise DegenerateInputError("procrustes: the weights sum to zero; give at least some points a positive weight")
+    return _procrustes_core(X, Y, w / total, scaling=scaling, reflection=reflection, axis=axis)
+
+
+def _procrustes_core(
+    X: np.ndarray, Y: np.ndarray, w: np.ndarray, *, scaling: bool, reflection: bool, axis: int | None
+) -> ProcrustesResult:
+    """Procrustes on validated input with weights already summing to 1."""
+    D = X.shape[1]
+    mu_x = w @ X
+    mu_y = w @ Y
+    Xc = X - mu_x
+    Yc = Y - mu_y
+    var_x = float(w @ np.einsum("nd,nd->n", Xc, Xc))
+    var_y = float(w @ np.einsum("nd,nd->n", Yc, Yc))
+    for var, pts, which in ((var_x, X, "source"), (var_y, Y, "target")):
+        if var <= SPREAD_RTOL**2 * (1.0 + float(w @ np.einsum("nd,nd->n", pts, pts))):
+            raise DegenerateInputError(
+                f"procrustes: all positively weighted {which} points are (nearly) equal "
+                f"(weighted variance {var:.3g}); the rotation is undetermined: give points that span "
+                "a shape"
+            )
+    M = (Yc * w[:, None]).T @ Xc  # Σ w_n ỹ_n x̃_nᵀ, (D, D)
+    tol = RANK_RTOL * np.sqrt(var_x * var_y)
+    if axis is None:
+        U, S, Vt = np.linalg.svd(M)
+        needed = D if reflection else D - 1
+        rank = int((S > tol).sum())
+        if rank < needed:
+            raise DegenerateInputError(
+                f"procrustes: the points leave the rotation undetermined (cross-covariance rank {rank} < "
+                f"{needed}; singular values {np.array2string(S, precision=3)}), e.g. collinear points in 3-D; "
+                "give points that span a plane (or a volume with reflection=True), or restrict the rotation "
+                "with planar_axis"
+            )
+        A = U @ Vt
+        if not reflection and np.linalg.det(A) < 0:
+            corr = np.ones(D)
+            corr[-1] = -1.0  # eq 2.3: flip the axis of the smallest singular value
+            A = (U * corr) @ Vt
+    else:
+        i, j = [k for k in range(3) if k != axis]
+        c = M[i, i] + M[j, j]
+        s_ = M[j, i] - M[i, j]
+        if np.hypot(c, s_) <= tol:
+            raise DegenerateInputError(
+                f"procrustes: the points leave the rotation about axis {'xyz'[axis]!r} undetermined "
+                "(their projections onto the plane are all equal, or the source or target does not "
+                "move across that plane); give points that spread across the plane"
+            )
+        theta = np.arctan2(s_, c)
+        A = np.eye(3)
+        A[i, i] = A[j, j] = np.cos(theta)
+        A[j, i] = np.sin(theta)
+        A[i, j] = -np.sin(theta)
+    if scaling:
+        scale = float(np.sum(A * M)) / var_x  # eq 2.12: tr(Aᵀ M) / Σ w ||x̃||²
+        if not scale > 0:
+            raise DegenerateInputError(
+                f"procrustes: the best scale is {scale:.3g} <= 0 (source and target are not similar shapes "
+                "under this rotation constraint); fit without scaling"
+            )
+    else:
+        scale = 1.0
+    b = mu_y - scale * (A @ mu_x)
+    r = Y - (scale * X @ A.T + b)
+    residual = float(w @ np.einsum("nd,nd->n", r, r))
+    return ProcrustesResult(A=A, b=b, scale=scale, residual=residual)
+
+
+__all__ = ["ProcrustesResult", "procrustes"]

@@ -1,0 +1,157 @@
+"""The task-driven task-parameterized model (thesis §3.2, eq 3.1-3.2).
+
+The demonstrations (one trajectory each, in world coordinates) are observed
+from several local frames. For every frame ``f`` and time step ``t`` the model
+stores the local points ``x_local = A_f⁻¹ (x - b_f)`` of all demonstrations,
+their mean and their regularised covariance (eq 3.1), and the weight matrix of
+eq 3.2: the likelihood of every local point under its step's Gaussian,
+normalised over all N·T points of the frame.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from tpinfer.errors import InsufficientDataError, NotFittedError, ParameterError, ShapeError, UnknownFrameError
+from tpinfer.frames import Frame
+from tpinfer.gaussians import gaussian_logpdf, regularize_covariance
+
+#: Thesis value of λ in eq 3.1, in [m²] for positions in metres: a floor of
+#: sqrt(1e-3) ≈ 3.2 cm on the standard deviation of every direction.
+THESIS_REG = 1e-3
+
+
+class TaskDrivenModel:
+    """Per-frame, per-step Gaussians of demonstrations seen from local frames (§3.2).
+
+    Args:
+        frame_names: the local frames of the model (e.g. ``("human", "object")``).
+        reg: λ of eq 3.1 added to every covariance, in [m²] (thesis: 1e-3 with data
+            in metres, i.e. a 3.2 cm standard-deviation floor). Must be > 0 so that
+            every covariance is positive definite.
+        n_keep: number of largest eigen-components kept by eq 3.1 (1..D), None for
+            all D. The thesis keeps "the highest" without giving a number; keeping
+            all of them (eq 3.1 then reads Σ + λI) is the default.
+
+    Learned attributes (after :meth:`fit`), F frames, N demonstrations, T steps:
+        frame_names_: tuple of the F frame names, in model order.
+        local_: (F, N, T, D) the demonstrations in every local frame.
+        means_: (F, T, D) per-step mean of the local points, in [m].
+        covs_: (F, T, D, D) per-step covariance (unbiased, N-1), regularised by eq 3.1, [m²].
+        precisions_: (F, T, D, D) inverses of ``covs_``.
+        log_weights_: (F, N, T) log of the eq 3.2 weights.
+        weights_: (F, N, T) eq 3.2 weights; each frame's N·T weights sum to 1.
+        step_weights_: (F, T) ``weights_`` summed over the demonstrations.
+        weighted_means_: (F, T, D) per-step local means weighted by ``weights_``
+            (the points matched by the task-parameter inference, see
+            :class:`tpinfer.TPInference`).
+    """
+
+    def __init__(self, frame_names: Sequence[str], *, reg: float = THESIS_REG, n_keep: int | None = None) -> None:
+        self.frame_names = tuple(frame_names)
+        self.reg = reg
+        self.n_keep = n_keep
+
+    def _check_params(self, dim: int) -> None:
+        if not self.frame_names or len(set(self.frame_names)) != len(self.frame_names):
+            raise ParameterError(
+                f"TaskDrivenModel: frame_names must be non-empty and distinct, got {self.frame_names}"
+            )
+        if not (isinstance(self.reg, int | float | np.floating) and np.isfinite(self.reg) and self.reg > 0):
+            raise ParameterError(
+                f"TaskDrivenModel: reg (λ of eq 3.1) must be a finite number > 0 in [m²], got {self.reg!r}"
+            )
+        if self.n_keep is not None and not (isinstance(self.n_keep, int | np.integer) and 1 <= self.n_keep <= dim):
+            raise ParameterError(f"TaskDrivenModel: n_keep must be in 1..{dim} or None, got {self.n_keep!r}")
+
+    def fit(self, trajectories, frames: Sequence[dict[str, Frame]]) -> TaskDrivenModel:
+        """Learn the model from N trajectories and their frames.
+
+        Args:
+            trajectories: (N, T, D) world trajectories, in [m].
+            frames: N mappings ``{name: Frame}``, each holding every model frame.
+        Returns:
+            self.
+        """
+        X = np.asarray(trajectories, dtype=np.float64)
+        if X.ndim != 3:
+            raise ShapeError(f"TaskDrivenModel.fit: trajectories must be (N, T, D), got shape {X.shape}")
+        N, T, D = X.shape
+        self._check_params(D)
+        if N < 2:
+            raise InsufficientDataError(f"TaskDrivenModel.fit: need at least 2 demonstrations, got {N}")
+        if len(frames) != N:
+            raise ShapeError(f"TaskDrivenModel.fit: {len(frames)} frame sets for {N} trajectories")
+        local = np.empty((len(self.frame_names), N, T, D))
+        for f, name in enumerate(self.frame_names):
+            for n in range(N):
+                if name not in frames[n]:
+                    raise UnknownFrameError(
+                        f"demonstration {n}: missing frame {name!r} of the model (it has {sorted(frames[n])})"
+                    )
+                fr = frames[n][name]
+                if fr.dim != D:
+                    raise ShapeError(f"demonstration {n}: frame {name!r} has D = {fr.dim}, trajectories D = {D}")
+                local[f, n] = fr.apply_inverse(X[n])
+        means = local.mean(axis=1)  # (F, T, D)
+        diff = local - means[:, None]
+        raw = np.einsum("fntd,fnte->ftde", diff, diff) / (N - 1)
+        covs = regularize_covariance(raw, n_keep=self.n_keep, reg=float(self.reg))
+        precisions = np.linalg.inv(covs)
+        precisions = 0.5 * (precisions + np.swapaxes(precisions, -1, -2))
+        # eq 3.2 in log space: log N(x_{n,t} | μ_t, Σ_t), normalised over the N·T points.
+        logp = gaussian_logpdf(local, means[:, None], covs[:, None])  # (F, N, T)
+        flat = logp.reshape(len(self.frame_names), -1)
+        lmax = flat.max(axis=1, keepdims=True)
+        lse = lmax + np.log(np.exp(flat - lmax).sum(axis=1, keepdims=True))
+        log_w = (flat - lse).reshape(logp.shape)
+        weights = np.exp(log_w)
+        step_w = weights.sum(axis=1)  # (F, T)
+        wmeans = np.einsum("fnt,fntd->ftd", weights, local) / np.maximum(step_w, np.finfo(float).tiny)[..., None]
+        self.frame_names_ = self.frame_names
+        self.n_demos_ = N
+        self.steps_ = T
+        self.dim_ = D
+        self.local_ = local
+        self.means_ = means
+        self.covs_ = covs
+        self.precisions_ = precisions
+        self.log_weights_ = log_w
+        self.weights_ = weights
+        self.step_weights_ = step_w
+        self.weighted_means_ = wmeans
+        return self
+
+    def _require_fitted(self) -> None:
+        if not hasattr(self, "means_"):
+            raise NotFittedError("TaskDrivenModel: call fit(...) before using the model")
+
+    def index(self, name: str) -> int:
+        """Position of frame ``name`` in the model, or :class:`UnknownFrameError`."""
+        self._require_fitted()
+        try:
+            return self.frame_names_.index(name)
+        except ValueError:
+            raise UnknownFrameError(f"TaskDrivenModel: no frame {name!r}; the model has {list(self.frame_names_)}")\
+                from None
+
+    def world_gaussians(self, frames: dict[str, Frame]) -> tuple[np.ndarray, np.ndarray]:
+        """Every frame's per-step Gaussians mapped to world, eq 3.3 and 3.4.
+
+        ``μ̂ = A μ + b`` and ``Σ̂ = A Σ Aᵀ`` (the seed's eq 3.4 misprints this).
+
+        Returns:
+            means (F, T, D) in [m] and covariances (F, T, D, D) in [m²].
+        """
+        self._require_fitted()
+        mus, covs = [], []
+        for f, name in enumerate(self.frame_names_):
+            fr = frames[name]
+            mus.append(fr.apply(self.means_[f]))
+            covs.append(fr.A @ self.covs_[f] @ fr.A.T)
+        return np.stack(mus), np.stack(covs)
+
+
+__all__ = ["THESIS_REG", "TaskDrivenModel"]
