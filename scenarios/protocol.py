@@ -1,0 +1,333 @@
+"""The thesis' evaluation protocol (chapter 6) as physical episodes.
+
+For a task setup (a *position*) nine demonstrations are generated from a seed
+derived from (sweep seed, task, position) only, so every episode of that
+position sees the same demonstrations whichever process runs it.
+
+- Test 1: fit on all nine demonstrations, retrieve demonstration ``demo``.
+- Test 2: fit on the other eight, predict the held-out demonstration ``demo``.
+
+The method predicts the robot trajectory from the test demonstration's human
+trajectory (and the known seat frames ``"human"`` / ``"robot"``); the robot
+tracks it in :mod:`sim`; physical predicates score it. The result also holds
+the thesis' metrics on the predicted trajectory: error at the task point,
+trajectory RMSE and jerk.
+
+Positions and demonstrations are numbered from 1. A method exception, an
+unreachable target or an IK failure is a result with ``failure`` set, never
+an exception.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+import math
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from scenarios.methods import BoundMethod, check_method, make_method
+from scenarios.tasks.base import Task, get_task
+from tpinfer import Demonstration, Frame, Prediction, TPInferError
+
+#: The two tests of the thesis (section 6).
+PROTOCOLS: tuple[str, ...] = ("test1", "test2")
+
+#: Frames known at prediction time (the seats); every other frame the method must infer.
+KNOWN_FRAMES: tuple[str, ...] = ("human", "robot")
+
+#: Keys of a result dict that are wall-clock measurements (they differ between runs).
+TIMING_KEYS: frozenset[str] = frozenset({"wall_time_s", "method_fit_s", "method_predict_s"})
+
+
+class EpisodeSpecError(TPInferError, ValueError):
+    """A position, demonstration number or protocol is out of range."""
+
+
+def stable_seed(*parts: object) -> int:
+    """A 63-bit seed from ``parts`` through SHA-256 and :class:`numpy.random.SeedSequence`.
+
+    Stable across processes, platforms and Python versions (never ``hash()``).
+    """
+    digest = hashlib.sha256("\x1f".join(str(p) for p in parts).encode()).digest()
+    words = [int.from_bytes(digest[i:i + 4], "little") for i in range(0, 32, 4)]
+    state = np.random.SeedSequence(words).generate_state(2, dtype=np.uint32)
+    return (int(state[0]) << 31) ^ int(state[1])
+
+
+def demos_seed(seed: int, task: str, position: int) -> int:
+    """Seed of the demonstrations of (task, position) in a sweep of seed ``seed``."""
+    return stable_seed("demos", int(seed), task, int(position))
+
+
+def episode_seed(seed: int, task: str, position: int, demo: int, protocol: str, method: str) -> int:
+    """Seed of one episode (its physics and any random draw in it), from its identity."""
+    return stable_seed("episode", int(seed), task, int(position), int(demo), protocol, method)
+
+
+def resolve_task(task: str | Task) -> Task:
+    """A task instance from a name (or the instance itself)."""
+    return task if isinstance(task, Task) else get_task(str(task))
+
+
+def check_episode(task: Task, position: int, demo: int, protocol: str) -> None:
+    """Raise :class:`EpisodeSpecError` unless position, demo and protocol are valid for ``task``."""
+    if not isinstance(position, int | np.integer) or not 1 <= int(position) <= task.n_positions:
+        raise EpisodeSpecError(
+            f"position {position!r} is out of range for task {task.name!r}: choose 1..{task.n_positions}"
+        )
+    if not isinstance(demo, int | np.integer) or not 1 <= int(demo) <= task.n_demos:
+        raise EpisodeSpecError(
+            f"demonstration {demo!r} is out of range for task {task.name!r}: choose 1..{task.n_demos}"
+        )
+    if protocol not in PROTOCOLS:
+        raise EpisodeSpecError(f"unknown protocol {protocol!r}; choose one of {', '.join(PROTOCOLS)}")
+
+
+@lru_cache(maxsize=16)
+def _cached_demos(task_cls: type[Task], position: int, seed: int) -> tuple[Demonstration, ...]:
+    task = task_cls()
+    rng = np.random.default_rng(demos_seed(seed, task.name, position))
+    return tuple(task.generate(position, rng))
+
+
+def demonstrations(task: str | Task, position: int, seed: int) -> list[Demonstration]:
+    """The demonstrations of ``position`` (1-based) of ``task`` in a sweep of seed ``seed``.
+
+    Drawn from ``default_rng(demos_seed(seed, task, position))`` and cached
+    per process (a task's demonstrations depend on its class, the position
+    and the seed only).
+    """
+    t = resolve_task(task)
+    check_episode(t, position, 1, PROTOCOLS[0])
+    return list(_cached_demos(type(t), int(position), int(seed)))
+
+
+def split(demos: list[Demonstration], demo: int, protocol: str) -> tuple[list[Demonstration], Demonstration]:
+    """(training set, test demonstration) of demonstration ``demo`` (1-based) under ``protocol``."""
+    if not 1 <= demo <= len(demos):
+        raise EpisodeSpecError(f"demonstration {demo} is out of range: choose 1..{len(demos)}")
+    test = demos[demo - 1]
+    if protocol == "test1":
+        return list(demos), test
+    if protocol == "test2":
+        return [d for i, d in enumerate(demos) if i != demo - 1], test
+    raise EpisodeSpecError(f"unknown protocol {protocol!r}; choose one of {', '.join(PROTOCOLS)}")
+
+
+def known_frames(task: Task, test: Demonstration) -> dict[str, Frame]:
+    """The frames known at prediction time (the seats) of the test demonstration."""
+    names = getattr(task, "known_frames", KNOWN_FRAMES)
+    return {n: test.frames[n] for n in names if n in test.frames}
+
+
+@dataclass
+class Predicted:
+    """A fitted method's prediction for one episode, before physics."""
+
+    train: list[Demonstration]
+    test: Demonstration
+    prediction: Prediction | None
+    fit_s: float | None = None
+    predict_s: float | None = None
+    failure: str | None = None
+    method: BoundMethod | None = field(default=None, repr=False)
+
+
+def predict(task: str | Task, position: int, demo: int, method: str, protocol: str, seed: int) -> Predicted:
+    """Generate, split, fit and predict one episode (no physics).
+
+    A method error (its exception or an invalid prediction) is returned in
+    :attr:`Predicted.failure`; bad episode numbers or an unknown method raise.
+    """
+    t = resolve_task(task)
+    check_episode(t, position, demo, protocol)
+    method = check_method(method)
+    demos = demonstrations(t, position, seed)
+    train, test = split(demos, demo, protocol)
+    try:
+        bound = make_method(method, t)
+    except TPInferError:
+        raise
+    except Exception as exc:  # a user class whose constructor has a bug
+        return Predicted(train, test, None, failure=_reason("method construction failed", exc))
+    t0 = time.perf_counter()
+    try:
+        bound.fit(train)
+    except Exception as exc:
+        return Predicted(train, test, None, failure=_reason("method fit failed", exc), method=bound)
+    fit_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    try:
+        pred = bound.predict(test, known_frames(t, test))
+    except Exception as exc:
+        return Predicted(train, test, None, fit_s, failure=_reason("method predict failed", exc), method=bound)
+    return Predicted(train, test, pred, fit_s, time.perf_counter() - t0, method=bound)
+
+
+def scores(task: Task, test: Demonstration, robot: np.ndarray) -> dict[str, float | None]:
+    """The thesis' metrics of a robot trajectory against the test demonstration's.
+
+    ``task_error_m``: distance at the task point, in [m]; ``rmse_m``:
+    trajectory RMSE, in [m]; ``jerk``: the scalar jerk measure of
+    :func:`tpinfer.metrics.jerk` over the demonstration's real duration.
+    """
+    from tpinfer import metrics
+
+    idx = task.task_point(test)
+    out: dict[str, float | None] = {
+        "task_error_m": None if idx is None else float(metrics.task_point_error(robot, test.robot, int(idx))),
+        "rmse_m": float(metrics.rmse(robot, test.robot)),
+        "jerk": float(metrics.jerk(robot, test.duration or 1.0)[1]),
+    }
+    return {k: (v if v is None or math.isfinite(v) else None) for k, v in out.items()}
+
+
+def jerk_profile(robot: np.ndarray, duration: float | None) -> np.ndarray:
+    """The (T,) jerk profile of a trajectory over ``duration`` [s] (Fig 6.6)."""
+    from tpinfer import metrics
+
+    return np.asarray(metrics.jerk(robot, duration or 1.0)[0], dtype=np.float64)
+
+
+def run_episode(
+    task: str | Task,
+    position: int,
+    demo: int,
+    method: str,
+    protocol: str,
+    seed: int,
+    *,
+    video: str | None = None,
+) -> dict[str, Any]:
+    """One physical episode of the protocol -> a JSON-ready result dict.
+
+    Args:
+        task: task name (or instance).
+        position: setup number, 1-based.
+        demo: demonstration number, 1-based (the test demonstration).
+        method: a built-in method name or ``module:Class``.
+        protocol: ``"test1"`` or ``"test2"``.
+        seed: the sweep seed; the demonstrations' and the episode's own seeds
+            are derived from it (:func:`demos_seed`, :func:`episode_seed`), so
+            ``run`` and ``eval`` with the same seed give the same episode.
+        video: optional MP4 path; the episode is rendered into it.
+
+    Returns the DESIGN.md ``--json`` keys plus ``episode_seed``,
+    ``method_fit_s``, ``method_predict_s``, ``warnings``, ``physics_steps``,
+    ``tracking_rmse_m`` and ``video``.
+    """
+    t_start = time.perf_counter()
+    t = resolve_task(task)
+    ep_seed = episode_seed(seed, t.name, position, demo, protocol, method)
+    result: dict[str, Any] = {
+        "task": t.name, "position": int(position), "demo": int(demo), "method": str(method),
+        "protocol": protocol, "seed": int(seed), "episode_seed": ep_seed,
+        "success": False, "predicates": {}, "task_error_m": None, "rmse_m": None, "jerk": None,
+        "sim_time_s": 0.0, "wall_time_s": 0.0, "failure": None,
+        "method_fit_s": None, "method_predict_s": None, "warnings": 0, "physics_steps": 0,
+        "tracking_rmse_m": None, "video": video,
+    }
+    p = predict(t, position, demo, method, protocol, seed)
+    result["method_fit_s"], result["method_predict_s"] = p.fit_s, p.predict_s
+    if p.prediction is None:
+        result["failure"] = p.failure
+        result["wall_time_s"] = time.perf_counter() - t_start
+        return result
+    result.update(scores(t, p.test, p.prediction.robot))
+    sim_res = simulate(t, p.test, p.prediction.robot, p.prediction.gripper, ep_seed, video=video)
+    result.update(sim_res)
+    result["wall_time_s"] = time.perf_counter() - t_start
+    return result
+
+
+def simulate(
+    task: Task,
+    demo: Demonstration,
+    robot: np.ndarray,
+    gripper: np.ndarray,
+    seed: int,
+    *,
+    video: str | None = None,
+) -> dict[str, Any]:
+    """Execute a robot trajectory (T, 3) and gripper schedule (T,) in the demonstration's scene.
+
+    Returns the physical part of a result dict: ``success``, ``predicates``,
+    ``failure``, ``sim_time_s``, ``warnings``, ``physics_steps``,
+    ``tracking_rmse_m``. A planning error of the task (an unreachable target)
+    becomes a failure.
+    """
+    try:
+        scene = task.scene(demo)
+        human = task.human_replay(demo)
+        plan = task.robot_plan(np.asarray(robot, dtype=np.float64), np.asarray(gripper, dtype=np.float64), demo)
+        preds = task.predicates(demo)
+    except TPInferError as exc:
+        return {"success": False, "failure": _reason("planning failed", exc)}
+    ep = _sim_run_episode()(scene, human, plan, preds, seed=seed, video=video, prediction=robot)
+    out: dict[str, Any] = {
+        "success": bool(ep.success) and ep.failure is None,
+        "predicates": {str(k): bool(v) for k, v in dict(ep.predicates).items()},
+        "failure": ep.failure,
+        "sim_time_s": float(ep.sim_time_s),
+        "warnings": int(ep.warnings),
+        "physics_steps": int(ep.physics_steps),
+        "tracking_rmse_m": _tracking_rmse(plan, ep),
+    }
+    return out
+
+
+def _sim_run_episode() -> Callable[..., Any]:
+    """``sim.episode.run_episode`` wrapped to the keywords it accepts."""
+    from sim.episode import run_episode as sim_run
+
+    params = inspect.signature(sim_run).parameters
+    var_kw = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
+
+    def call(scene, human, plan, preds, **kw: Any):
+        video = kw.pop("video", None)
+        prediction = kw.pop("prediction", None)
+        kw = {k: v for k, v in kw.items() if var_kw or k in params}
+        if video is None:
+            return sim_run(scene, human, plan, preds, **kw)
+        return _with_video(sim_run, scene, human, plan, preds, video, prediction, kw)
+
+    return call
+
+
+def _with_video(sim_run, scene, human, plan, preds, video: str, prediction, kw: Mapping[str, Any]):
+    """Run the episode with a :class:`sim.render.VideoRecorder` observing it."""
+    from sim import render
+
+    rec = render.VideoRecorder(video)
+    kwargs = dict(kw)
+    kwargs["observer"] = render.observer(rec, polyline=prediction) if hasattr(render, "observer") else rec
+    try:
+        return sim_run(scene, human, plan, preds, **kwargs)
+    finally:
+        close = getattr(rec, "close", None)
+        if callable(close):
+            close()
+
+
+def _tracking_rmse(plan: Any, ep: Any) -> float | None:
+    """RMSE in [m] between the executed tracked point and the plan, at the executed times."""
+    ee = np.asarray(getattr(ep, "ee_trajectory", np.zeros((0, 3))), dtype=np.float64)
+    times = np.asarray(getattr(ep, "ee_times", np.zeros(0)), dtype=np.float64)
+    if ee.ndim != 2 or ee.shape[0] < 2 or times.shape != (ee.shape[0],):
+        return None
+    pts = np.asarray(plan.points, dtype=np.float64)
+    pt = np.asarray(plan.times, dtype=np.float64)
+    ref = np.stack([np.interp(times, pt, pts[:, d]) for d in range(pts.shape[1])], axis=1)
+    val = float(np.sqrt(np.mean(np.sum((ee - ref) ** 2, axis=1))))
+    return val if math.isfinite(val) else None
+
+
+def _reason(what: str, exc: BaseException) -> str:
+    msg = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+    return f"{what}: {type(exc).__name__}{': ' + msg if msg else ''}"[:300]
