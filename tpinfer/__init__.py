@@ -30,7 +30,9 @@ from tpinfer.errors import (
 )
 from tpinfer.frames import Frame
 from tpinfer.metrics import event_step, jerk, rmse, task_point_error
+from tpinfer.phase import estimate_phase
 from tpinfer.procrustes import ProcrustesResult, procrustes
+from tpinfer.promp import InteractionProMP
 from tpinfer.task_driven import TaskDrivenModel
 from tpinfer.tp_inference import TPInference, retrieve
 
@@ -65,5 +67,7 @@ __all__ = [
     "ParameterError",
     "NotFittedError",
     "DataFileError",
+    "InteractionProMP",
+    "estimate_phase",
     "__version__",
 ]

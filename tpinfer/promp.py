@@ -1,0 +1,388 @@
+"""Interaction ProMP (Maeda et al. 2014) with a mixture of K primitives (Ewerton et al. 2015).
+
+Model (thesis §2.3.2, chapter 4). Each demonstration's human and robot
+trajectories, stacked to 2D dimensions, are encoded per dimension as
+``q_d(t) = ψ(t)ᵀ w_d`` on ``B`` normalised Gaussian basis functions over the
+phase (eq 2.22, :mod:`tpinfer.basis`). The weights of one demonstration are
+found by ridge least squares, ``W = (ΦᵀΦ + ρ I)⁻¹ Φᵀ Y``, and stacked to
+``w̄ = [w_H; w_R]`` (2·D·B numbers; dimension-major: index ``d·B + b``, human
+dimensions first). A Gaussian mixture over ``w̄`` (K components; K = 1 is
+the plain interaction ProMP) is the model ``p(w̄)``.
+
+Regularisation. With N demonstrations and 2·D·B weights (9 against 90 for
+D = 3, B = 15) each component's sample covariance is rank deficient; we add
+``cov_reg · I`` [m^2] to it (the weights are in metres since the basis is
+normalised). This is the prior variance of weight directions the
+demonstrations do not span and acts as a ridge on the human-to-robot
+regression implied by conditioning.
+
+Mixture fit. EM in 2·D·B dimensions on 9-20 points is meaningless, so the
+clustering runs with scikit-learn's ``GaussianMixture`` (full covariances) on
+the first ``n_pca`` principal components of the weight vectors; its
+responsibilities ``γ_nk`` then define each component's mean and covariance
+in the full weight space (responsibility-weighted moments plus
+``cov_reg · I``) and the priors ``π_k``.
+
+Conditioning (eq 4.2). Observing the human positions ``D = H w̄ + ε`` with
+``ε ~ N(0, Σ_D)``, ``Σ_D = obs_noise · I`` [m^2], gives per component the
+weight posterior. Eq 4.2 inverts ``Σ_D + H Σ_w Hᵀ``, a matrix the size of the
+observation (T·D = 600). We use the algebraically equal information form
+
+    Σ_w^new = (Σ_w⁻¹ + Hᵀ H / σ²)⁻¹,    μ_w^new = Σ_w^new (Σ_w⁻¹ μ_w + Hᵀ D / σ²),
+
+which inverts a matrix the size of the weight vector (Woodbury identity);
+``Hᵀ H`` is block diagonal with ``ΦᵀΦ`` on the human blocks. For a full
+observation everything except ``Hᵀ D`` is precomputed in ``fit``. The
+responsibilities of the components are ``π_k N(D | H μ_k, Σ_D + H Σ_k Hᵀ)``,
+evaluated with the matrix determinant lemma and Woodbury in weight space.
+The prediction is the responsibility-weighted mixture of the component
+posteriors, moment-matched per step (mean and covariance).
+
+Phase (§4.2.2). ``predict(human, phase=...)`` accepts the first part of a
+movement: ``phase`` is the fraction of the full movement it covers (a number
+in (0, 1]) or ``"auto"`` to estimate it by open-end DTW against the training
+human mean (:func:`tpinfer.phase.estimate_phase`). The n observed samples are
+placed at phases ``linspace(0, phase, n)`` and only they are conditioned on.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+from scipy.linalg import cho_factor, cho_solve
+
+from tpinfer._validate import as_trajectory
+from tpinfer.basis import check_basis_params, gaussian_basis
+from tpinfer.demonstration import Demonstration, Prediction, check_demonstrations, gripper_schedule
+from tpinfer.errors import (
+    DegenerateInputError,
+    NotFittedError,
+    ParameterError,
+    ShapeError,
+)
+from tpinfer.phase import estimate_phase
+
+
+def _positive(value, name: str, who: str, *, allow_zero: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{who}: {name} must be a number, got {value!r}") from None
+    if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ParameterError(f"{who}: {name} must be a finite number {bound}, got {value!r}")
+    return v
+
+
+def as_generator(random_state) -> np.random.Generator:
+    """A ``numpy.random.Generator`` from a Generator, an int seed, or None (seed 0, deterministic)."""
+    if isinstance(random_state, np.random.Generator):
+        return random_state
+    if random_state is None:
+        return np.random.default_rng(0)
+    if isinstance(random_state, int | np.integer) and not isinstance(random_state, bool) and random_state >= 0:
+        return np.random.default_rng(int(random_state))
+    raise ParameterError(
+        f"random_state must be a numpy.random.Generator, a non-negative int seed or None, got {random_state!r}"
+    )
+
+
+def _chol_inv_logdet(mat: np.ndarray, what: str) -> tuple[np.ndarray, float]:
+    """Inverse and log-determinant of a symmetric positive definite matrix via Cholesky."""
+    try:
+        c = cho_factor(mat, lower=True)
+    except np.linalg.LinAlgError:
+        raise DegenerateInputError(
+            f"{what} is not positive definite; increase cov_reg or obs_noise"
+        ) from None
+    inv = cho_solve(c, np.eye(mat.shape[0]))
+    return 0.5 * (inv + inv.T), 2.0 * float(np.sum(np.log(np.diag(c[0]))))
+
+
+def condition_weights(
+    mean_w: np.ndarray, cov_w: np.ndarray, H: np.ndarray, obs: np.ndarray, obs_noise: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Weight posterior of eq 4.2 in the small (information) form, for a generic observation matrix.
+
+    ``Σ^new = (Σ_w⁻¹ + Hᵀ H / σ²)⁻¹`` and ``μ^new = Σ^new (Σ_w⁻¹ μ_w + Hᵀ obs / σ²)``;
+    it inverts only matrices of the weight vector's size. Algebraically equal
+    to eq 4.2, ``μ_w + Σ_w Hᵀ (Σ_D + H Σ_w Hᵀ)⁻¹ (obs - H μ_w)``.
+
+    Args:
+        mean_w: (n,) prior weight mean; cov_w: (n, n) prior covariance (positive definite).
+        H: (m, n) observation matrix; obs: (m,) observation, in [m];
+        obs_noise: σ² > 0, observation noise variance in [m^2].
+    Returns:
+        (mean (n,), cov (n, n)) of the weights given the observation.
+    """
+    sigma2 = _positive(obs_noise, "obs_noise", "condition_weights")
+    mean_w = np.asarray(mean_w, dtype=np.float64)
+    cov_w = np.asarray(cov_w, dtype=np.float64)
+    H = np.asarray(H, dtype=np.float64)
+    obs = np.asarray(obs, dtype=np.float64)
+    n = mean_w.shape[0]
+    if cov_w.shape != (n, n) or H.ndim != 2 or H.shape[1] != n or obs.shape != (H.shape[0],):
+        raise ShapeError(
+            f"condition_weights: mean {mean_w.shape}, cov {cov_w.shape}, H {H.shape}, obs {obs.shape} do not match"
+        )
+    prec, _ = _chol_inv_logdet(cov_w, "condition_weights: the prior weight covariance")
+    post_cov, _ = _chol_inv_logdet(prec + H.T @ H / sigma2, "condition_weights: the posterior precision")
+    post_mean = post_cov @ (prec @ mean_w + H.T @ obs / sigma2)
+    return post_mean, post_cov
+
+
+class InteractionProMP:
+    """Interaction ProMP with an optional mixture of K components (Maeda 2014, Ewerton 2015).
+
+    Args:
+        n_basis: basis functions per dimension B (10-20 for 200-step movements);
+            must not exceed the demonstrations' number of steps.
+        width: basis width (standard deviation in phase units); None for the
+            default of :func:`tpinfer.basis.default_width`.
+        ridge: ridge ρ of the per-demonstration least squares (dimensionless, > 0).
+        obs_noise: observation noise variance σ² of the human positions, in
+            [m^2] (default 1e-5, about 3 mm standard deviation); must be > 0.
+        n_components: K, mixture components (1: plain interaction ProMP).
+        cov_reg: variance added to the diagonal of each component's weight
+            covariance, in [m^2] (> 0).
+        n_pca: principal components of the weight vectors the mixture EM runs
+            in (capped at N - 1); unused for K = 1.
+        random_state: Generator, int seed or None (seed 0) for the mixture's EM
+            initialisation; unused for K = 1.
+
+    Fitted attributes: ``weights_`` (N, 2·D·B) per-demonstration weights,
+    ``priors_`` (K,), ``weight_mean_`` (K, 2·D·B), ``weight_cov_``
+    (K, 2·D·B, 2·D·B), ``gripper_`` (T,) training gripper schedule (per-step mean
+    thresholded at 0.5, :func:`tpinfer.demonstration.gripper_schedule`),
+    ``human_mean_`` (T, D) and ``robot_mean_`` (T, D) training means,
+    ``n_steps_``, ``dim_``.
+    """
+
+    def __init__(
+        self,
+        n_basis: int = 15,
+        width: float | None = None,
+        ridge: float = 1e-6,
+        obs_noise: float = 1e-5,
+        n_components: int = 1,
+        cov_reg: float = 1e-4,
+        n_pca: int = 5,
+        random_state: np.random.Generator | int | None = None,
+    ) -> None:
+        self.n_basis = n_basis
+        self.width = width
+        self.ridge = ridge
+        self.obs_noise = obs_noise
+        self.n_components = n_components
+        self.cov_reg = cov_reg
+        self.n_pca = n_pca
+        self.random_state = random_state
+        self._check_params()
+
+    # ------------------------------------------------------------------ setup
+    def _check_params(self) -> None:
+        who = "InteractionProMP"
+        self._width = check_basis_params(self.n_basis, self.width, who)
+        self._ridge = _positive(self.ridge, "ridge", who)
+        self._sigma2 = _positive(self.obs_noise, "obs_noise (Σ_D, variance in m^2)", who)
+        self._cov_reg = _positive(self.cov_reg, "cov_reg", who)
+        for name in ("n_components", "n_pca"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
+                raise ParameterError(f"{who}: {name} must be an integer >= 1, got {v!r}")
+        as_generator(self.random_state)  # validates
+
+    def basis(self, phase: np.ndarray) -> np.ndarray:
+        """The model's basis matrix Φ (len(phase), B) at the given phases in [0, 1]."""
+        return gaussian_basis(phase, int(self.n_basis), self._width)
+
+    # -------------------------------------------------------------------- fit
+    def fit(self, demos: Sequence[Demonstration]) -> InteractionProMP:
+        """Fit the weight distribution to the demonstrations; returns self."""
+        self._check_params()
+        K = int(self.n_components)
+        demos = [demos] if isinstance(demos, Demonstration) else list(demos)
+        T, D = check_demonstrations(demos, min_count=max(2, K))
+        B = int(self.n_basis)
+        if B > T:
+            raise ParameterError(
+                f"InteractionProMP: n_basis = {B} exceeds the {T} steps of the demonstrations; "
+                f"use n_basis <= {T} (10-20 for 200 steps)"
+            )
+        phi = self.basis(np.linspace(0.0, 1.0, T))
+        Y = np.stack([np.concatenate([d.human, d.robot], axis=1) for d in demos])  # (N, T, 2D)
+        gram = phi.T @ phi
+        W = np.linalg.solve(gram + self._ridge * np.eye(B), phi.T @ Y)  # (N, B, 2D)
+        weights = np.swapaxes(W, 1, 2).reshape(len(demos), 2 * D * B)
+
+        resp, priors = self._mixture_responsibilities(weights, K)
+        nk = resp.sum(axis=0)
+        keep = nk > 1e-6 * len(demos)
+        resp, priors, nk = resp[:, keep], priors[keep] / priors[keep].sum(), nk[keep]
+        means = (resp.T @ weights) / nk[:, None]
+        diffs = weights[None, :, :] - means[:, None, :]  # (K, N, n)
+        covs = np.einsum("nk,kni,knj->kij", resp, diffs, diffs) / nk[:, None, None]
+        covs += self._cov_reg * np.eye(weights.shape[1])
+
+        self.n_steps_, self.dim_ = T, D
+        self.weights_, self.responsibilities_ = weights, resp
+        self.priors_, self.weight_mean_, self.weight_cov_ = priors, means, covs
+        self.human_mean_ = np.mean([d.human for d in demos], axis=0)
+        self.robot_mean_ = np.mean([d.robot for d in demos], axis=0)
+        self.gripper_ = gripper_schedule(demos)
+        self._phi = phi
+        self._phi_t_scaled = phi.T / self._sigma2  # Φᵀ / σ², for Hᵀ D / σ²
+        self._prec, self._logdet = [], []
+        for k in range(len(priors)):
+            prec, logdet = _chol_inv_logdet(covs[k], f"InteractionProMP: weight covariance of component {k}")
+            self._prec.append(prec)
+            self._logdet.append(logdet)
+        self._full = self._precompute(phi, gram)
+        return self
+
+    def _mixture_responsibilities(self, weights: np.ndarray, K: int) -> tuple[np.ndarray, np.ndarray]:
+        """(N, K) responsibilities and (K,) priors of the mixture over weight vectors."""
+        N = weights.shape[0]
+        if K == 1:
+            return np.ones((N, 1)), np.ones(1)
+        from sklearn.mixture import GaussianMixture  # only needed for K > 1
+
+        centred = weights - weights.mean(axis=0)
+        _, s, vt = np.linalg.svd(centred, full_matrices=False)
+        q = max(1, min(int(self.n_pca), N - 1, int(np.sum(s > 1e-12 * max(s[0], 1e-300)))))
+        if s[0] <= 1e-12:
+            raise DegenerateInputError(
+                f"InteractionProMP: all {N} demonstrations have the same weights; a mixture of "
+                f"K = {K} components needs distinct demonstrations (use n_components=1)"
+            )
+        scores = centred @ vt[:q].T
+        reg = max(1e-3 * float(np.mean(scores.var(axis=0))), 1e-12)
+        seed = int(as_generator(self.random_state).integers(2**31 - 1))
+        gmm = GaussianMixture(
+            n_components=K, covariance_type="full", reg_covar=reg, n_init=5, random_state=seed
+        ).fit(scores)
+        return gmm.predict_proba(scores), np.asarray(gmm.weights_, dtype=np.float64)
+
+    def _human_gram(self, gram_b: np.ndarray) -> np.ndarray:
+        """Hᵀ H / σ² restricted to the human block (D·B, D·B): block diagonal of ΦᵀΦ / σ²."""
+        return np.kron(np.eye(self.dim_), gram_b) / self._sigma2
+
+    def _precompute(self, phi: np.ndarray, gram_b: np.ndarray) -> list[dict]:
+        """Per component: posterior covariance and gains for an observation with basis ``phi``."""
+        D, B = self.dim_, int(self.n_basis)
+        nh = D * B
+        g_h = self._human_gram(gram_b)
+        out = []
+        for k in range(len(self.priors_)):
+            lam = self._prec[k].copy()
+            lam[:nh, :nh] += g_h
+            post_cov, post_logdet = _chol_inv_logdet(lam, f"InteractionProMP: posterior precision of component {k}")
+            prior_info = self._prec[k] @ self.weight_mean_[k]
+            rob = post_cov[nh:, nh:].reshape(D, B, D, B)
+            out.append({
+                "cov": post_cov,
+                "logdet": post_logdet,
+                "offset": post_cov @ prior_info,  # Σ^new Σ⁻¹ μ
+                "gain": np.ascontiguousarray(post_cov[:, :nh]),  # times Hᵀ D / σ²
+                "robot_cov": np.einsum("tb,dbec,tc->tde", self._phi, rob, self._phi),
+                "g_h": g_h,
+            })
+        return out
+
+    # ---------------------------------------------------------------- predict
+    def predict(self, human, known_frames: Mapping | None = None, *, phase: float | str | None = None) -> Prediction:
+        """Predict the robot's trajectory from the human's (eq 4.2, mixture-weighted).
+
+        Args:
+            human: (T, D) full human trajectory on the model's T steps, or with
+                ``phase`` given, (n, D) its first part (n >= 2 samples), in [m].
+            known_frames: ignored (the ProMP infers no frames); accepted for
+                the common method API.
+            phase: None for a full observation; a number in (0, 1] saying which
+                fraction of the movement ``human`` covers; ``"auto"`` to estimate
+                that fraction by DTW (§4.2.2).
+        Returns:
+            :class:`Prediction` with the full-length robot mean (T, D), its
+            per-step covariance (T, D, D) [m^2], ``frames = {}``, the training
+            gripper schedule (thresholded mean), and ``info`` holding ``responsibilities``
+            (K,), ``phase``, ``n_observed`` and, for a partial observation, the
+            predicted full human trajectory ``human``.
+        """
+        if not hasattr(self, "weight_mean_"):
+            raise NotFittedError("InteractionProMP: call fit(demos) before predict")
+        if known_frames is not None and not isinstance(known_frames, Mapping):
+            raise ShapeError("InteractionProMP.predict: known_frames must be a mapping {name: Frame} or None")
+        T, D, B = self.n_steps_, self.dim_, int(self.n_basis)
+        y = as_trajectory(human, "InteractionProMP.predict: human", dims=(D,))
+        if phase is None:
+            if y.shape[0] != T:
+                raise ShapeError(
+                    f"InteractionProMP.predict: human has {y.shape[0]} steps but the model has {T}; resample "
+                    "it (tpinfer.resample) or pass phase='auto' (or a fraction) for a partial movement"
+                )
+            frac, cache, phi_o = 1.0, self._full, self._phi
+        else:
+            frac = self._phase_value(phase, y)
+            phi_o = self.basis(np.linspace(0.0, frac, y.shape[0]))
+            cache = self._precompute(phi_o, phi_o.T @ phi_o)
+        u = (phi_o.T @ y).T.reshape(-1) / self._sigma2  # Hᵀ D / σ², human block (D·B,)
+        nh = D * B
+        post_means = [c["offset"] + c["gain"] @ u for c in cache]
+        K = len(cache)
+        if K == 1:
+            resp = np.ones(1)
+        else:
+            resp = self._responsibilities(cache, post_means, u, float(np.sum(y * y)), y.size)
+        robot_w = [m[nh:].reshape(D, B).T for m in post_means]
+        means = np.stack([self._phi @ w for w in robot_w])  # (K, T, D)
+        if K == 1:
+            mean, cov = means[0], cache[0]["robot_cov"].copy()
+        else:
+            mean = np.einsum("k,ktd->td", resp, means)
+            second = np.einsum("k,ktde->tde", resp, np.stack([c["robot_cov"] for c in cache]))
+            second += np.einsum("k,ktd,kte->tde", resp, means, means)
+            cov = second - mean[:, :, None] * mean[:, None, :]
+            cov = 0.5 * (cov + np.swapaxes(cov, 1, 2))
+        info = {"responsibilities": resp, "phase": frac, "n_observed": y.shape[0]}
+        if phase is not None:
+            hum = np.stack([self._phi @ m[:nh].reshape(D, B).T for m in post_means])
+            info["human"] = np.einsum("k,ktd->td", resp, hum)
+        return Prediction(mean, cov, {}, self.gripper_.copy(), info)
+
+    def _phase_value(self, phase, y: np.ndarray) -> float:
+        if isinstance(phase, str):
+            if phase != "auto":
+                raise ParameterError(f"InteractionProMP.predict: phase must be None, 'auto' or a number in (0, 1], "
+                                     f"got {phase!r}")
+            return self.estimate_phase(y)
+        frac = _positive(phase, "phase", "InteractionProMP.predict")
+        if frac > 1.0:
+            raise ParameterError(f"InteractionProMP.predict: phase must lie in (0, 1], got {phase!r}")
+        return frac
+
+    def estimate_phase(self, human_partial) -> float:
+        """Fraction of the movement covered by ``human_partial`` (open-end DTW against ``human_mean_``)."""
+        if not hasattr(self, "human_mean_"):
+            raise NotFittedError("InteractionProMP: call fit(demos) before estimate_phase")
+        y = as_trajectory(human_partial, "InteractionProMP.estimate_phase: human", dims=(self.dim_,))
+        return estimate_phase(y, self.human_mean_)
+
+    def _responsibilities(self, cache, post_means, u, yy, m_obs) -> np.ndarray:
+        """Posterior component probabilities ∝ π_k N(D | H μ_k, Σ_D + H Σ_k Hᵀ) (Woodbury, det lemma)."""
+        nh = self.dim_ * int(self.n_basis)
+        logp = np.empty(len(cache))
+        for k, c in enumerate(cache):
+            mu_h = self.weight_mean_[k][:nh]
+            hr = u - c["g_h"] @ mu_h  # Hᵀ (D - H μ) / σ², human block
+            rr = yy - 2.0 * self._sigma2 * (u @ mu_h) + self._sigma2 * (mu_h @ c["g_h"] @ mu_h)  # |D - Hμ|²
+            gain_h = c["cov"][:nh, :nh]
+            maha = rr / self._sigma2 - hr @ gain_h @ hr
+            logdet = m_obs * np.log(self._sigma2) + self._logdet[k] - c["logdet"]
+            logp[k] = np.log(self.priors_[k]) - 0.5 * (maha + logdet)
+        logp -= logp.max()
+        p = np.exp(logp)
+        return p / p.sum()
+
+
+__all__ = ["InteractionProMP", "condition_weights", "as_generator"]
