@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from tpinfer.errors import ParameterError, ShapeError
+from tpinfer._validate import require_finite
+from tpinfer.errors import DegenerateInputError, ParameterError, ShapeError
 
 
 def regularize_covariance(cov: np.ndarray, *, n_keep: int | None = None, reg: float = 1e-3) -> np.ndarray:
@@ -24,6 +25,7 @@ def regularize_covariance(cov: np.ndarray, *, n_keep: int | None = None, reg: fl
     cov = np.asarray(cov, dtype=np.float64)
     if cov.ndim < 2 or cov.shape[-1] != cov.shape[-2]:
         raise ShapeError(f"regularize_covariance: expected (..., D, D), got {cov.shape}")
+    require_finite(cov, "regularize_covariance: cov")
     D = cov.shape[-1]
     if reg < 0 or not np.isfinite(reg):
         raise ParameterError(f"regularize_covariance: reg (λ) must be a finite number >= 0, got {reg}")
@@ -50,7 +52,16 @@ def gaussian_logpdf(x: np.ndarray, mean: np.ndarray, cov: np.ndarray) -> np.ndar
     mean = np.asarray(mean, dtype=np.float64)
     cov = np.asarray(cov, dtype=np.float64)
     D = x.shape[-1]
-    chol = np.linalg.cholesky(cov)
+    if mean.shape[-1:] != (D,) or cov.shape[-2:] != (D, D):
+        raise ShapeError(f"gaussian_logpdf: x {x.shape}, mean {mean.shape} and cov {cov.shape} do not match")
+    for arr, name in ((x, "x"), (mean, "mean"), (cov, "cov")):
+        require_finite(arr, f"gaussian_logpdf: {name}")
+    try:
+        chol = np.linalg.cholesky(cov)
+    except np.linalg.LinAlgError:
+        raise ParameterError(
+            "gaussian_logpdf: cov is not positive definite; regularise it (regularize_covariance, eq 3.1)"
+        ) from None
     diff = np.broadcast_to(x - mean, np.broadcast_shapes((x - mean).shape, cov.shape[:-1]))
     sol = np.linalg.solve(chol, diff[..., None])[..., 0]
     maha = np.sum(sol**2, axis=-1)
@@ -70,12 +81,20 @@ def gaussian_product(means: np.ndarray, covs: np.ndarray) -> tuple[np.ndarray, n
     """
     means = np.asarray(means, dtype=np.float64)
     covs = np.asarray(covs, dtype=np.float64)
-    if covs.shape[:-1] != means.shape or covs.shape[-1] != means.shape[-1]:
-        raise ShapeError(f"gaussian_product: means {means.shape} and covs {covs.shape} do not match")
-    precs = np.linalg.inv(covs)
-    prec = precs.sum(axis=0)
-    info = np.einsum("p...ij,p...j->...i", precs, means)
-    cov = np.linalg.inv(prec)
+    if means.ndim < 2 or covs.shape[:-1] != means.shape or covs.shape[-1] != means.shape[-1]:
+        raise ShapeError(f"gaussian_product: means {means.shape} and covs {covs.shape} do not match (P, ..., D)")
+    require_finite(means, "gaussian_product: means")
+    require_finite(covs, "gaussian_product: covs")
+    try:
+        precs = np.linalg.inv(covs)
+        prec = precs.sum(axis=0)
+        info = np.einsum("p...ij,p...j->...i", precs, means)
+        cov = np.linalg.inv(prec)
+    except np.linalg.LinAlgError:
+        raise DegenerateInputError(
+            "gaussian_product: a covariance (or the summed precision) is singular; regularise the "
+            "covariances (regularize_covariance, eq 3.1)"
+        ) from None
     mean = np.einsum("...ij,...j->...i", cov, info)
     cov = 0.5 * (cov + np.swapaxes(cov, -1, -2))
     return mean, cov
@@ -92,7 +111,8 @@ def condition_gaussian(
 
     Args:
         mean: (n,); cov: (n, n); obs_idx: indices of the observed components;
-        obs: their observed values; obs_noise: scalar or (k, k).
+        obs: their observed values; obs_noise: a scalar variance, (k,) variances
+        or a (k, k) covariance.
     Returns:
         (mean, cov) of the unobserved components, in index order.
     """
@@ -105,13 +125,31 @@ def condition_gaussian(
         raise ShapeError(
             f"condition_gaussian: mean {mean.shape}, cov {cov.shape}, obs_idx {obs_idx.shape}, obs {obs.shape}"
         )
+    if obs_idx.ndim != 1 or (obs_idx.size and (obs_idx.min() < 0 or obs_idx.max() >= n)) \
+            or len(np.unique(obs_idx)) != obs_idx.size:
+        raise ShapeError(f"condition_gaussian: obs_idx must be distinct indices in [0, {n}), got {obs_idx}")
+    for arr, name in ((mean, "mean"), (cov, "cov"), (obs, "obs")):
+        require_finite(arr, f"condition_gaussian: {name}")
     mask = np.ones(n, dtype=bool)
     mask[obs_idx] = False
     un = np.flatnonzero(mask)
-    s_oo = cov[np.ix_(obs_idx, obs_idx)] + (np.eye(len(obs_idx)) * obs_noise if np.ndim(obs_noise) == 0
-                                            else np.asarray(obs_noise, dtype=np.float64))
+    noise = np.asarray(obs_noise, dtype=np.float64)
+    if noise.ndim == 0:
+        noise = np.eye(len(obs_idx)) * noise
+    elif noise.shape == (len(obs_idx),):
+        noise = np.diag(noise)
+    if noise.shape != (len(obs_idx), len(obs_idx)):
+        raise ShapeError(f"condition_gaussian: obs_noise must be a scalar or {(len(obs_idx),) * 2}, got {noise.shape}")
+    require_finite(noise, "condition_gaussian: obs_noise")
+    s_oo = cov[np.ix_(obs_idx, obs_idx)] + noise
     s_uo = cov[np.ix_(un, obs_idx)]
-    gain = np.linalg.solve(s_oo, s_uo.T).T
+    try:
+        gain = np.linalg.solve(s_oo, s_uo.T).T
+    except np.linalg.LinAlgError:
+        raise DegenerateInputError(
+            "condition_gaussian: the covariance of the observed components is singular; add observation "
+            "noise (obs_noise > 0) or regularise the covariance"
+        ) from None
     mu = mean[un] + gain @ (obs - mean[obs_idx])
     sig = cov[np.ix_(un, un)] - gain @ s_uo.T
     return mu, 0.5 * (sig + sig.T)
