@@ -1,0 +1,374 @@
+"""Off-screen video of an episode: MP4 (H.264) or GIF, with polylines drawn into the scene.
+
+Headless by default: importing this module sets ``MUJOCO_GL=egl`` when the
+user has not set ``MUJOCO_GL`` (``osmesa`` when no EGL library is found but
+OSMesa is), *before* it imports MuJoCo. MuJoCo picks its GL backend once, when
+``mujoco`` is first imported, so this only takes effect if nothing imported
+``mujoco`` earlier; ``import sim`` sets the same default for that reason. The
+backend cannot change inside a running process: when no context can be made,
+:class:`RenderError` says which ``MUJOCO_GL`` to set.
+
+Presets (DESIGN.md measured software rendering at 640x480: about 55 ms a
+frame without shadows, 300 ms with them):
+
+- ``"fast"``: shadows, reflections and skybox off, no multisampling;
+- ``"pretty"``: shadows, reflections and skybox on, 4x multisampling.
+
+Typical use, with the episode calling the observer at the video rate::
+
+    with VideoRecorder(model, "cuppile.mp4", polylines={"predicted": plan.points}) as rec:
+        ep.add_observer(observer(rec), rec.fps)
+        ep.run()
+"""
+
+from __future__ import annotations
+
+import ctypes.util
+import os
+
+
+def _default_gl() -> str | None:
+    """The headless GL backend to use when the user chose none: egl, else osmesa, else None."""
+    if ctypes.util.find_library("EGL"):
+        return "egl"
+    if ctypes.util.find_library("OSMesa"):
+        return "osmesa"
+    return None
+
+
+if "MUJOCO_GL" not in os.environ and (_gl := _default_gl()) is not None:
+    os.environ["MUJOCO_GL"] = _gl
+
+import time  # noqa: E402
+from collections.abc import Callable, Mapping  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+
+import imageio  # noqa: E402
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from sim.errors import SimError  # noqa: E402
+
+
+class RenderError(SimError):
+    """Rendering cannot start (unknown camera, bad size or file, no GL context)."""
+
+
+#: Render presets: scene flags and multisampling (``model.vis.quality.offsamples``).
+PRESETS: dict[str, dict[str, Any]] = {
+    "fast": {"shadow": False, "reflection": False, "skybox": False, "offsamples": 0},
+    "pretty": {"shadow": True, "reflection": True, "skybox": True, "offsamples": 4},
+}
+
+#: Video file suffixes and their writers.
+SUFFIXES = (".mp4", ".gif")
+
+#: Colours (RGBA) given to polylines in insertion order when none is chosen.
+PALETTE = (
+    (0.12, 0.47, 0.71, 1.0),  # blue
+    (1.00, 0.50, 0.05, 1.0),  # orange
+    (0.17, 0.63, 0.17, 1.0),  # green
+    (0.84, 0.15, 0.16, 1.0),  # red
+    (0.58, 0.40, 0.74, 1.0),  # purple
+    (0.55, 0.34, 0.29, 1.0),  # brown
+)
+
+#: Geoms reserved in the scene for the model itself (mujoco.Renderer's default).
+_MODEL_GEOMS = 10000
+
+
+def camera_names(model: mujoco.MjModel) -> list[str]:
+    """Names of the model's cameras, in id order."""
+    return [model.camera(i).name for i in range(model.ncam)]
+
+
+def _camera_id(model: mujoco.MjModel, camera: str | int) -> int:
+    if isinstance(camera, str):
+        cid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+        if cid < 0:
+            names = ", ".join(camera_names(model)) or "none (use camera=-1, the free camera)"
+            raise RenderError(f"unknown camera {camera!r}; the model's cameras: {names}")
+        return cid
+    cid = int(camera)
+    if not -1 <= cid < model.ncam:
+        raise RenderError(f"camera id {cid} out of range [-1, {model.ncam}); -1 is the free camera")
+    return cid
+
+
+def _check_size(width: int, height: int) -> None:
+    if int(width) != width or int(height) != height or width < 2 or height < 2:
+        raise RenderError(f"image size must be whole pixels >= 2, got {width}x{height}")
+
+
+def _check_preset(preset: str) -> dict[str, Any]:
+    if preset not in PRESETS:
+        raise RenderError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
+    return PRESETS[preset]
+
+
+def _make_renderer(model: mujoco.MjModel, width: int, height: int, preset: str, max_geom: int) -> mujoco.Renderer:
+    """A mujoco.Renderer with the preset applied; grows the model's off-screen buffer if it is too small.
+
+    The model's ``vis.global_.offwidth/offheight`` and ``vis.quality.offsamples``
+    are set only while the GL context is made, then restored.
+    """
+    cfg = _check_preset(preset)
+    g, q = model.vis.global_, model.vis.quality
+    saved = (g.offwidth, g.offheight, q.offsamples)
+    g.offwidth, g.offheight = max(g.offwidth, int(width)), max(g.offheight, int(height))
+    q.offsamples = cfg["offsamples"]
+    try:
+        renderer = mujoco.Renderer(model, int(height), int(width), max_geom=max_geom)
+    except Exception as exc:  # GL backends raise anything from ImportError to EGL errors
+        gl = os.environ.get("MUJOCO_GL", "<unset>")
+        raise RenderError(
+            f"cannot create an off-screen GL context with MUJOCO_GL={gl} ({type(exc).__name__}: {exc}); "
+            "install Mesa's libEGL (or libOSMesa) and set MUJOCO_GL=egl (or osmesa) before importing sim or mujoco"
+        ) from None
+    finally:
+        g.offwidth, g.offheight, q.offsamples = saved
+    flags = renderer.scene.flags
+    flags[mujoco.mjtRndFlag.mjRND_SHADOW] = cfg["shadow"]
+    flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = cfg["reflection"]
+    flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = cfg["skybox"]
+    return renderer
+
+
+def _as_polyline(name: str, pts: Any) -> np.ndarray:
+    p = np.asarray(pts, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 2:
+        raise RenderError(f"polyline {name!r} must be a (K, 3) array of world points in [m] with K >= 2, "
+                          f"got shape {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise RenderError(f"polyline {name!r} holds NaN or inf; pass finite points in [m]")
+    return p
+
+
+def _as_rgba(name: str, c: Any) -> np.ndarray:
+    rgba = np.asarray(c, dtype=np.float32).reshape(-1)
+    if rgba.shape == (3,):
+        rgba = np.append(rgba, np.float32(1.0))
+    if rgba.shape != (4,) or not np.all((rgba >= 0) & (rgba <= 1)):
+        raise RenderError(f"colour of polyline {name!r} must be RGB or RGBA in [0, 1], got {c!r}")
+    return rgba
+
+
+def draw_polyline(scene: mujoco.MjvScene, points: np.ndarray, rgba: np.ndarray, radius: float) -> int:
+    """Append a polyline to ``scene`` as capsules of ``radius`` [m] joining consecutive points.
+
+    Respects ``scene.maxgeom``: when the free slots do not hold every segment,
+    the polyline is drawn through every n-th point (its ends always kept).
+    Returns the number of segments drawn.
+    """
+    free = scene.maxgeom - scene.ngeom
+    if free <= 0:
+        return 0
+    pts = points
+    if len(pts) - 1 > free:
+        idx = np.unique(np.r_[np.linspace(0, len(pts) - 1, free + 1).round().astype(int)])
+        pts = pts[idx]
+    mat = np.eye(3).reshape(-1)
+    zero = np.zeros(3)
+    for a, b in zip(pts[:-1], pts[1:], strict=True):
+        geom = scene.geoms[scene.ngeom]
+        mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, zero, zero, mat, rgba)
+        mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, radius, a, b)
+        scene.ngeom += 1
+    return len(pts) - 1
+
+
+class VideoRecorder:
+    """Render frames of a simulation off-screen and write them to an MP4 or GIF.
+
+    Args:
+        model: the compiled model (its off-screen buffer grows if smaller than the image).
+        path: output file; ``.mp4`` (H.264 via imageio-ffmpeg, yuv420p) or ``.gif``.
+        camera: a camera name of the model (``"overview"``, ``"top"``, ...) or an
+            id (-1: the free camera).
+        width, height: image size in pixels (even numbers for MP4: yuv420p halves
+            the chroma planes).
+        fps: frame rate of the video, in [1/s]; the caller captures at this rate
+            (see :func:`observer`).
+        preset: ``"fast"`` or ``"pretty"`` (:data:`PRESETS`).
+        polylines: ``{name: (K, 3)}`` world points in [m] drawn into every frame
+            (e.g. the predicted robot trajectory, the reference signature).
+        colors: ``{name: RGB or RGBA}`` in [0, 1]; others take :data:`PALETTE`.
+        line_radius: radius of the drawn capsules, in [m] (3 mm: about one pixel
+            at 1 m from the camera at 640x480, visible but not hiding objects).
+
+    Raises:
+        RenderError: unknown camera, bad size, suffix, preset, polyline or
+            directory, or no GL context.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        path: str | os.PathLike[str],
+        *,
+        camera: str | int = "overview",
+        width: int = 640,
+        height: int = 480,
+        fps: float = 30,
+        preset: str = "fast",
+        polylines: Mapping[str, Any] | None = None,
+        colors: Mapping[str, Any] | None = None,
+        line_radius: float = 0.003,
+    ) -> None:
+        self._renderer = None
+        self._writer = None
+        self.frames = 0
+        self.path = Path(path)
+        suffix = self.path.suffix.lower()
+        if suffix not in SUFFIXES:
+            raise RenderError(f"unsupported video file {str(self.path)!r}; use a {' or '.join(SUFFIXES)} suffix")
+        if not self.path.parent.is_dir():
+            raise RenderError(f"directory {str(self.path.parent)!r} does not exist; create it first")
+        _check_size(width, height)
+        if suffix == ".mp4" and (width % 2 or height % 2):
+            raise RenderError(f"MP4 (yuv420p) needs an even width and height, got {width}x{height}")
+        if not (np.isfinite(fps) and fps > 0):
+            raise RenderError(f"fps must be a positive number of frames per second, got {fps}")
+        if not (np.isfinite(line_radius) and line_radius > 0):
+            raise RenderError(f"line_radius must be a positive length in [m], got {line_radius}")
+        _check_preset(preset)
+        self.model = model
+        self.camera = camera
+        self.camera_id = _camera_id(model, camera)
+        self.width, self.height, self.fps, self.preset = int(width), int(height), float(fps), preset
+        self.line_radius = float(line_radius)
+        self._colors = dict(colors or {})
+        self.polylines: dict[str, np.ndarray] = {}
+        self._rgba: dict[str, np.ndarray] = {}
+        self.set_polylines(polylines or {})
+        n_seg = sum(len(p) - 1 for p in self.polylines.values())
+        self._renderer = _make_renderer(model, width, height, preset, _MODEL_GEOMS + max(n_seg, 1000))
+        self._option = mujoco.MjvOption()
+        self._cam = mujoco.MjvCamera()
+        if self.camera_id == -1:
+            mujoco.mjv_defaultFreeCamera(model, self._cam)
+        else:
+            self._cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+            self._cam.fixedcamid = self.camera_id
+        self._writer = self._open_writer(suffix)
+
+    def _open_writer(self, suffix: str) -> Any:
+        try:
+            if suffix == ".mp4":
+                return imageio.get_writer(
+                    self.path, format="FFMPEG", mode="I", fps=self.fps, codec="libx264",
+                    pixelformat="yuv420p", macro_block_size=2, ffmpeg_log_level="error",
+                    output_params=["-preset", "veryfast"],
+                )
+            return imageio.get_writer(self.path, mode="I", duration=1000.0 / self.fps, loop=0)
+        except Exception as exc:
+            self._renderer.close()
+            raise RenderError(f"cannot open {str(self.path)!r} for writing: {exc}") from None
+
+    def set_polylines(self, polylines: Mapping[str, Any]) -> None:
+        """Replace the drawn polylines (``{name: (K, 3)}`` in [m]); names keep their colours.
+
+        The scene holds room for the polylines given at construction (at least
+        1000 segments); longer ones set later are drawn through fewer points
+        (:func:`draw_polyline`).
+        """
+        lines = {str(k): _as_polyline(str(k), v) for k, v in polylines.items()}
+        for name in lines:
+            if name not in self._rgba:
+                c = self._colors.get(name, PALETTE[len(self._rgba) % len(PALETTE)])
+                self._rgba[name] = _as_rgba(name, c)
+        self.polylines = lines
+
+    def render(self, data: mujoco.MjData) -> np.ndarray:
+        """One frame of ``data`` from the recorder's camera with the polylines, (H, W, 3) uint8; not written."""
+        if self._renderer is None:
+            raise RenderError("the recorder is closed; open a new VideoRecorder")
+        r = self._renderer
+        mujoco.mjv_updateScene(self.model, data, self._option, None, self._cam,
+                               mujoco.mjtCatBit.mjCAT_ALL, r.scene)
+        for name, pts in self.polylines.items():
+            draw_polyline(r.scene, pts, self._rgba[name], self.line_radius)
+        return r.render()
+
+    def capture(self, data: mujoco.MjData) -> np.ndarray:
+        """Render one frame of ``data`` and append it to the video; returns the frame (H, W, 3) uint8."""
+        frame = self.render(data)
+        self._writer.append_data(frame)
+        self.frames += 1
+        return frame
+
+    def close(self) -> int:
+        """Finish the file and free the GL context; returns the number of frames written. Idempotent."""
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        return self.frames
+
+    def __enter__(self) -> VideoRecorder:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # interpreter shutdown: nothing left to free
+            pass
+
+
+def observer(recorder: VideoRecorder) -> Callable[[Any], None]:
+    """An episode observer ``fn(ep)`` that captures ``ep.data`` into ``recorder``.
+
+    Register it at the video rate: ``ep.add_observer(observer(rec), rec.fps)``;
+    the function also carries that rate as ``fn.hz``.
+    """
+
+    def capture(ep: Any) -> None:
+        recorder.capture(ep.data)
+
+    capture.hz = recorder.fps  # type: ignore[attr-defined]
+    return capture
+
+
+def render_fps(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    width: int = 640,
+    height: int = 480,
+    n: int = 30,
+    preset: str = "fast",
+    camera: str | int | None = None,
+) -> float:
+    """Rendered frames per second (scene update + render + read-back, no encoding), in [1/s].
+
+    Renders ``n`` frames of ``data`` after two warm-up frames. ``camera``:
+    a name or id; None takes ``"overview"`` when the model has it, else the
+    free camera.
+    """
+    _check_size(width, height)
+    if int(n) != n or n < 1:
+        raise RenderError(f"n must be a whole number of frames >= 1, got {n}")
+    if camera is None:
+        camera = "overview" if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "overview") >= 0 else -1
+    cid = _camera_id(model, camera)
+    renderer = _make_renderer(model, width, height, preset, _MODEL_GEOMS)
+    try:
+        for _ in range(2):
+            renderer.update_scene(data, cid)
+            renderer.render()
+        t0 = time.perf_counter()
+        for _ in range(int(n)):
+            renderer.update_scene(data, cid)
+            renderer.render()
+        return int(n) / (time.perf_counter() - t0)
+    finally:
+        renderer.close()
+
+
+__all__ = ["PRESETS", "PALETTE", "SUFFIXES", "RenderError", "VideoRecorder", "camera_names", "draw_polyline",
+           "observer", "render_fps"]
