@@ -164,7 +164,8 @@ def _touching(ep: Any, geoms_a: frozenset[int] | set[int], geoms_b: frozenset[in
 
 def in_contact(ep: Any, a: str, b: str) -> bool:
     """True when any geom of body ``a`` touches any geom of body ``b`` in the final state."""
-    _body_id(ep, a), _body_id(ep, b)
+    _body_id(ep, a)
+    _body_id(ep, b)
     return _touching(ep, ep.geom_ids(a), ep.geom_ids(b))
 
 
@@ -183,7 +184,12 @@ def _finger_of(model: mujoco.MjModel, geom: int, finger_bodies: set[int]) -> int
 
 
 def fingers_touching(ep: Any, obj: str) -> int:
-    """Number of distinct robot fingers touching ``obj`` (a finger = a chain of finger bodies)."""
+    """Number of distinct robot fingers touching ``obj``.
+
+    A finger is a chain of bodies owning geoms of ``ep.finger_geom_ids`` (the
+    Jaco's knuckle and tip links): a knuckle and its tip both touching count
+    once. ``ep.finger_geom_ids`` must hold finger geoms only, not the palm's.
+    """
     _body_id(ep, obj)
     fingers = frozenset(int(g) for g in ep.finger_geom_ids)
     if not fingers:

@@ -16,9 +16,14 @@ frame without shadows, 300 ms with them):
 
 Typical use, with the episode calling the observer at the video rate::
 
-    with VideoRecorder(model, "cuppile.mp4", polylines={"predicted": plan.points}) as rec:
+    ep = Episode(scene)
+    with VideoRecorder(ep.model, "cuppile.mp4", polylines={"predicted": plan.points}) as rec:
         ep.add_observer(observer(rec), rec.fps)
-        ep.run()
+        ep.execute(plan)
+        ep.settle(1.0)
+
+or :class:`VideoObserver` with ``sim.episode.run_episode``, which builds the
+episode itself.
 """
 
 from __future__ import annotations
@@ -335,6 +340,47 @@ def observer(recorder: VideoRecorder) -> Callable[[Any], None]:
     return capture
 
 
+class VideoObserver:
+    """An episode observer that opens its :class:`VideoRecorder` on the first call, on ``ep.model``.
+
+    For runners that build the episode themselves (``sim.episode.run_episode``)::
+
+        video = VideoObserver("cuppile.mp4", polylines={"predicted": plan.points})
+        run_episode(scene, human, plan, preds, observers=[(video, video.hz)])
+        n_frames = video.close()
+
+    The scene's reference markers (``ep.scene.markers``, e.g. the true
+    signature) are drawn as well unless ``markers=False``. Keyword arguments
+    go to :class:`VideoRecorder`; they are checked when the recorder opens.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], *, markers: bool = True, **recorder_kw: Any) -> None:
+        self.path = Path(path)
+        self.markers = markers
+        self.recorder_kw = recorder_kw
+        self.recorder: VideoRecorder | None = None
+        self._frames = 0
+
+    @property
+    def hz(self) -> float:
+        """Capture rate = the video's frame rate, in [1/s]."""
+        return float(self.recorder_kw.get("fps", 30))
+
+    def __call__(self, ep: Any) -> None:
+        if self.recorder is None:
+            kw = dict(self.recorder_kw)
+            lines = dict(getattr(getattr(ep, "scene", None), "markers", None) or {}) if self.markers else {}
+            lines.update(kw.pop("polylines", None) or {})
+            self.recorder = VideoRecorder(ep.model, self.path, polylines=lines, **kw)
+        self.recorder.capture(ep.data)
+
+    def close(self) -> int:
+        """Finish the video; returns the number of frames written (0 when never called)."""
+        if self.recorder is not None:
+            self._frames = self.recorder.close()
+        return self._frames
+
+
 def render_fps(
     model: mujoco.MjModel,
     data: mujoco.MjData,
@@ -370,5 +416,5 @@ def render_fps(
         renderer.close()
 
 
-__all__ = ["PRESETS", "PALETTE", "SUFFIXES", "RenderError", "VideoRecorder", "camera_names", "draw_polyline",
-           "observer", "render_fps"]
+__all__ = ["PRESETS", "PALETTE", "SUFFIXES", "RenderError", "VideoObserver", "VideoRecorder", "camera_names",
+           "draw_polyline", "observer", "render_fps"]

@@ -340,3 +340,31 @@ def test_trace_bad_input_raises():
     bad[3, 0] = np.nan
     with pytest.raises(SimError, match="NaN"):
         P.trace_error(ref, bad)
+
+
+# ---------------------------------------------------------------- the real scene (sim.episode)
+
+
+def _real_stack(offset: float):
+    episode = pytest.importorskip("sim.episode")
+    from sim.types import ObjectSpec, SceneSpec
+
+    top_z = TABLE_Z + H + 0.003  # released 3 mm above the lower cup's rim
+    scene = SceneSpec(robot_base=(0.0, 0.45, TABLE_Z), robot_yaw=-np.pi / 2, objects=(
+        ObjectSpec("cup_low", "cup", (-0.3, -0.1, TABLE_Z)),
+        ObjectSpec("cup_up", "cup", (-0.3 + offset, -0.1, top_z)),
+    ))
+    ep = episode.Episode(scene)
+    ep.settle(1.5)
+    return ep
+
+
+def test_real_scene_cup_pile_both_ways():
+    ok = _real_stack(0.0)
+    assert P.resting_on(ok, "cup_up", "cup_low")
+    assert P.static(ok, "cup_up") and P.stable_for(ok, "cup_up", 1.0)
+    assert not P.held_by_robot(ok, "cup_up")
+    assert P.footprint_radius(ok, "cup_low") == pytest.approx(R)
+    off = _real_stack(1.5 * R)
+    assert not P.resting_on(off, "cup_up", "cup_low")
+    assert P.on_table(off, "cup_up")

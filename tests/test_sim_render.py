@@ -185,3 +185,24 @@ def test_render_fps_is_a_rate(sim):
     assert np.isfinite(fps) and fps > 0
     with pytest.raises(render.RenderError):
         render.render_fps(model, data, n=0)
+
+
+def test_video_observer_on_a_real_episode(tmp_path):
+    episode = pytest.importorskip("sim.episode")
+    from sim.types import ObjectSpec, SceneSpec
+
+    sig = np.array([[-0.2, -0.2, 0.751], [0.0, -0.15, 0.751], [0.2, -0.2, 0.751]])
+    scene = SceneSpec(robot_base=(0.0, 0.45, 0.75), robot_yaw=-np.pi / 2, markers={"signature": sig},
+                      objects=(ObjectSpec("cup", "cup", (-0.2, -0.1, 0.95)),))  # dropped from 20 cm
+    ep = episode.Episode(scene)
+    video = render.VideoObserver(tmp_path / "ep.mp4", width=W, height=H, fps=30,
+                                 polylines={"plan": [[0, 0, 1.0], [0.1, 0, 1.0]]})
+    ep.add_observer(video, video.hz)
+    ep.settle(0.3)
+    assert set(video.recorder.polylines) == {"signature", "plan"}
+    n = video.close()
+    assert n == 10  # the first frame at t = 0, then every 1/30 s
+    with imageio.get_reader(tmp_path / "ep.mp4", format="FFMPEG") as reader:
+        frames = [np.asarray(f) for f in reader]
+    assert len(frames) == n and frames[0].shape == (H, W, 3)
+    assert np.abs(frames[0].astype(int) - frames[-1].astype(int)).max() > 30  # the cup fell
