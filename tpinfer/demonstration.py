@@ -216,15 +216,15 @@ def check_demonstrations(
     T, D = demos[0].steps, demos[0].dim
     for i, d in enumerate(demos):
         if d.dim != D:
-            raise ShapeError(f"demonstration {i}: D = {d.dim} but demonstration 0 has D = {D}")
+            raise ShapeError(f"demonstration {i}{d._label()}: D = {d.dim} but demonstration 0 has D = {D}")
         if d.steps != T:
             raise ShapeError(
-                f"demonstration {i}: {d.steps} steps but demonstration 0 has {T}; "
+                f"demonstration {i}{d._label()}: {d.steps} steps but demonstration 0 has {T}; "
                 "resample all to the same length (tpinfer.resample or Demonstration.resampled)"
             )
         for name in frames:
             if name not in d.frames:
                 raise UnknownFrameError(
-                    f"demonstration {i}: missing frame {name!r} (it has {sorted(d.frames)})"
+                    f"demonstration {i}{d._label()}: missing frame {name!r} (it has {sorted(d.frames)})"
                 )
     return T, D

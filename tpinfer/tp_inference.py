@@ -142,11 +142,13 @@ class TPInference:
         self.gripper_threshold = gripper_threshold
 
     # ------------------------------------------------------------------ fit
-    def _check_params(self, dim: int) -> int | None:
+    def _check_frame_params(self) -> None:
         for attr in ("human_frames", "robot_frames"):
             val = getattr(self, attr)
             if isinstance(val, str) or not val or not all(isinstance(v, str) for v in val):
                 raise ParameterError(f"TPInference: {attr} must be a non-empty sequence of frame names, got {val!r}")
+
+    def _check_params(self, dim: int) -> int | None:
         axis = _axis_index(self.planar_axis, dim)
         if axis is not None and self.reflection:
             raise ParameterError("TPInference: planar_axis and reflection=True cannot be combined; choose one")
@@ -156,6 +158,7 @@ class TPInference:
 
     def fit(self, demos: Sequence[Demonstration]) -> TPInference:
         """Learn the human and robot models from the training demonstrations; return self."""
+        self._check_frame_params()
         demos = [demos] if isinstance(demos, Demonstration) else list(demos)
         names = tuple(dict.fromkeys([*self.human_frames, *self.robot_frames]))
         T, D = check_demonstrations(demos, min_count=2, frames=names)
