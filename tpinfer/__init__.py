@@ -15,6 +15,7 @@ from tpinfer.demonstration import (
     gripper_schedule,
     resample,
 )
+from tpinfer.dmp_ip import DMP, DMPInteractionPrimitive
 from tpinfer.errors import (
     DataFileError,
     DegenerateInputError,
@@ -68,6 +69,8 @@ __all__ = [
     "NotFittedError",
     "DataFileError",
     "InteractionProMP",
+    "DMP",
+    "DMPInteractionPrimitive",
     "estimate_phase",
     "__version__",
 ]

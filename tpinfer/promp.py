@@ -40,8 +40,8 @@ posteriors, moment-matched per step (mean and covariance).
 
 Phase (§4.2.2). ``predict(human, phase=...)`` accepts the first part of a
 movement: ``phase`` is the fraction of the full movement it covers (a number
-in (0, 1]) or ``"auto"`` to estimate it by open-end DTW against the training
-human mean (:func:`tpinfer.phase.estimate_phase`). The n observed samples are
+in (0, 1]) or ``"auto"`` to estimate it by open-end DTW against the
+components' human means (:meth:`InteractionProMP.estimate_phase`). The n observed samples are
 placed at phases ``linspace(0, phase, n)`` and only they are conditioned on.
 """
 
@@ -61,7 +61,7 @@ from tpinfer.errors import (
     ParameterError,
     ShapeError,
 )
-from tpinfer.phase import estimate_phase
+from tpinfer.phase import dtw_prefix_costs
 
 
 def _positive(value, name: str, who: str, *, allow_zero: bool = False) -> float:
@@ -239,6 +239,8 @@ class InteractionProMP:
             self._prec.append(prec)
             self._logdet.append(logdet)
         self._full = self._precompute(phi, gram)
+        nh = D * B
+        self._human_refs = [np.ascontiguousarray(phi @ m[:nh].reshape(D, B).T) for m in means]
         return self
 
     def _mixture_responsibilities(self, weights: np.ndarray, K: int) -> tuple[np.ndarray, np.ndarray]:
@@ -362,11 +364,24 @@ class InteractionProMP:
         return frac
 
     def estimate_phase(self, human_partial) -> float:
-        """Fraction of the movement covered by ``human_partial`` (open-end DTW against ``human_mean_``)."""
+        """Fraction of the movement covered by ``human_partial``, by open-end DTW (§4.2.2).
+
+        The references are the human mean trajectories of the mixture
+        components (``Φ μ_k`` of the human weights; for K = 1 the ProMP mean,
+        which equals the training mean up to the basis fit); the component
+        whose mean the observation matches at the lowest DTW cost gives the
+        phase.
+        """
         if not hasattr(self, "human_mean_"):
             raise NotFittedError("InteractionProMP: call fit(demos) before estimate_phase")
         y = as_trajectory(human_partial, "InteractionProMP.estimate_phase: human", dims=(self.dim_,))
-        return estimate_phase(y, self.human_mean_)
+        best, frac = np.inf, 1.0
+        for ref in self._human_refs:
+            costs = dtw_prefix_costs(y, ref)
+            j = int(np.argmin(costs))
+            if costs[j] < best:
+                best, frac = float(costs[j]), max(j, 1) / (costs.shape[0] - 1)
+        return frac
 
     def _responsibilities(self, cache, post_means, u, yy, m_obs) -> np.ndarray:
         """Posterior component probabilities ∝ π_k N(D | H μ_k, Σ_D + H Σ_k Hᵀ) (Woodbury, det lemma)."""

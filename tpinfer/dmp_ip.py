@@ -1,0 +1,338 @@
+"""Dynamic movement primitives (eq 2.13-2.18) and DMP interaction primitives (Amor et al. 2014).
+
+DMP. Per dimension, on normalised time t in [0, 1] (τ = 1, so velocities are
+in [m per movement duration]):
+
+    ż = α_y (β_y (g - y) - z) + f(x),   ẏ = z                      (eq 2.14)
+    f(x) = Σ_i ψ_i(x) w_i / Σ_j ψ_j(x) · x                          (eq 2.15)
+    ψ_i(x) = exp(-(x - c_i)^2 / (2 σ_i^2)),  x(t) = exp(-α_x t)     (eq 2.16)
+
+The centres ``c_i = x(t_i)`` follow evenly spaced times ``t_i`` and each width
+``σ_i`` is ``width_factor`` times the gap to the next centre. The weights
+solve the least-squares problem ``Φ w = F`` (eq 2.18, with a tiny ridge) for
+the forcing targets ``F = ÿ - α_y (β_y (g - y) - ẏ)`` (eq 2.17 with τ = 1;
+derivatives by second-order finite differences), with ``g`` the last sample.
+
+Departure from eq 2.15: the amplitude factor ``(g - y_0)`` is left out (as in
+Amor et al. 2014's interaction primitives). With it the weights are
+``F / (g - y_0)``, unbounded for a dimension that barely moves, and no longer
+linear in the trajectory, which breaks the Gaussian over parameters.
+
+Because the amplitude factor is left out, the roll-out is *affine* in the
+parameters (w, g) for a fixed start state: ``y = M_w w + m_g g + m_0 y_0 + m_v v_0``.
+The map is computed once by integrating the linear system for unit inputs
+(semi-implicit Euler, ``substeps`` per sample), so a roll-out is a matrix
+product, and covariances propagate through it exactly.
+
+DMP interaction primitive (Amor 2014). Each demonstration gives the human's
+and the robot's DMP parameters, ``p = [w_1, g_1, ..., w_D, g_D]`` per agent;
+a joint Gaussian over ``[p_H; p_R]`` (sample mean and covariance,
+regularised) is conditioned on the parameters of the observed human movement
+(eq 2.20, 2.21, :func:`tpinfer.gaussians.condition_gaussian`); the robot's
+DMP is rolled out from the training mean start. Its per-step covariance is
+the exact linear propagation ``M Σ_R|H Mᵀ`` of the parameter posterior.
+
+Regularisation. The weights (accelerations, tens of m per unit time²) and the
+goals (m) have very different scales, so the covariance is loaded relative to
+each parameter's variance: ``Σ + cov_reg · diag(max(diag Σ, floor))``, with
+``floor = 1e-9 · max(diag Σ)``. This is a ridge on the human-to-robot
+regression, invariant to the units of each parameter.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from tpinfer._validate import as_trajectory
+from tpinfer.demonstration import Demonstration, Prediction, check_demonstrations, gripper_schedule
+from tpinfer.errors import NotFittedError, ParameterError, ShapeError
+from tpinfer.gaussians import condition_gaussian
+
+
+def _number(value, name: str, who: str, *, low: float = 0.0, strict: bool = True) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{who}: {name} must be a number, got {value!r}") from None
+    if not np.isfinite(v) or v < low or (strict and v == low):
+        raise ParameterError(f"{who}: {name} must be a finite number {'>' if strict else '>='} {low}, got {value!r}")
+    return v
+
+
+class DMP:
+    """A discrete DMP per dimension on normalised time (eq 2.13-2.18).
+
+    Args:
+        n_basis: Gaussian basis functions B of the forcing term (>= 2).
+        alpha_y: spring gain α_y (> 0), in [1 / movement duration].
+        beta_y: damper ratio β_y (> 0); None for α_y / 4 (critical damping).
+        alpha_x: decay α_x of the canonical system x(t) = exp(-α_x t) (> 0).
+        width_factor: basis width σ_i as a multiple of the gap between centres.
+        ridge: ridge of the weight least squares (dimensionless, >= 0).
+        substeps: integration substeps per sample of the roll-out (>= 1).
+
+    Fitted attributes (after :meth:`fit`): ``weights_`` (D, B), ``goal_`` (D,),
+    ``start_`` (D,), ``start_velocity_`` (D,), ``n_steps_``.
+    """
+
+    def __init__(
+        self,
+        n_basis: int = 30,
+        alpha_y: float = 25.0,
+        beta_y: float | None = None,
+        alpha_x: float = 4.0,
+        width_factor: float = 1.0,
+        ridge: float = 1e-8,
+        substeps: int = 10,
+    ) -> None:
+        self.n_basis = n_basis
+        self.alpha_y = alpha_y
+        self.beta_y = beta_y
+        self.alpha_x = alpha_x
+        self.width_factor = width_factor
+        self.ridge = ridge
+        self.substeps = substeps
+        self._check_params()
+
+    def _check_params(self, who: str = "DMP") -> None:
+        for name in ("n_basis", "substeps"):
+            v = getattr(self, name)
+            low = 2 if name == "n_basis" else 1
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < low:
+                raise ParameterError(f"{who}: {name} must be an integer >= {low}, got {v!r}")
+        self._ay = _number(self.alpha_y, "alpha_y", who)
+        self._by = self._ay / 4.0 if self.beta_y is None else _number(self.beta_y, "beta_y", who)
+        self._ax = _number(self.alpha_x, "alpha_x", who)
+        self._wf = _number(self.width_factor, "width_factor", who)
+        self._ridge = _number(self.ridge, "ridge", who, strict=False)
+        self._lstsq_cache: dict[int, np.ndarray] = {}  # T -> (B, T) least-squares operator
+        self._rollout_cache: dict[int, np.ndarray] = {}  # T -> (T, B + 3) roll-out map
+
+    # -------------------------------------------------------------- helpers
+    def forcing_basis(self, t: np.ndarray) -> np.ndarray:
+        """Rows ``ψ(x(t)) / Σψ · x(t)`` of the forcing term at normalised times ``t`` (len(t), B)."""
+        B = int(self.n_basis)
+        c = np.exp(-self._ax * np.linspace(0.0, 1.0, B))
+        gaps = np.abs(np.diff(c))
+        sig = self._wf * np.append(gaps, gaps[-1])
+        x = np.exp(-self._ax * np.asarray(t, dtype=np.float64).reshape(-1))
+        expo = -0.5 * ((x[:, None] - c[None, :]) / sig[None, :]) ** 2
+        expo -= expo.max(axis=1, keepdims=True)
+        psi = np.exp(expo)
+        return psi / psi.sum(axis=1, keepdims=True) * x[:, None]
+
+    def _check_steps(self, T: int, who: str) -> None:
+        if int(self.n_basis) > T:
+            raise ParameterError(
+                f"{who}: n_basis = {self.n_basis} exceeds the {T} steps of the movement; use n_basis <= {T}"
+            )
+
+    def parameters(self, traj: np.ndarray) -> np.ndarray:
+        """DMP parameters of trajectories: (..., T, D) -> (..., D, B + 1), ``[w, g]`` per dimension.
+
+        Weights from eq 2.17-2.18 with ``g`` the last sample; ``traj`` in [m].
+        """
+        traj = np.asarray(traj, dtype=np.float64)
+        T = traj.shape[-2]
+        self._check_steps(T, "DMP")
+        dt = 1.0 / (T - 1)
+        vel = np.gradient(traj, dt, axis=-2, edge_order=2)
+        acc = np.gradient(vel, dt, axis=-2, edge_order=2)
+        goal = traj[..., -1:, :]
+        F = acc - self._ay * (self._by * (goal - traj) - vel)  # eq 2.17 with τ = 1
+        solve = self._lstsq_operator(T)  # (B, T)
+        w = np.einsum("bt,...td->...db", solve, F)
+        return np.concatenate([w, np.swapaxes(goal, -1, -2)], axis=-1)
+
+    def _lstsq_operator(self, T: int) -> np.ndarray:
+        if T not in self._lstsq_cache:
+            phi = self.forcing_basis(np.linspace(0.0, 1.0, T))
+            B = phi.shape[1]
+            self._lstsq_cache[T] = np.linalg.solve(phi.T @ phi + self._ridge * np.eye(B), phi.T)
+        return self._lstsq_cache[T]
+
+    def rollout_map(self, T: int) -> np.ndarray:
+        """Affine roll-out map (T, B + 3): ``y = R @ [w, g, y_0, v_0]`` per dimension, in [m].
+
+        Integrates eq 2.14 (τ = 1) for unit inputs with semi-implicit Euler at
+        ``substeps`` substeps per sample.
+        """
+        if T not in self._rollout_cache:
+            B, S = int(self.n_basis), int(self.substeps)
+            n = (T - 1) * S
+            h = 1.0 / n
+            forcing = self.forcing_basis(np.arange(n) * h)  # (n, B)
+            cols = B + 3
+            y = np.zeros(cols)
+            z = np.zeros(cols)
+            y[B + 1] = 1.0  # y_0 column
+            z[B + 2] = 1.0  # v_0 column
+            g = np.zeros(cols)
+            g[B] = 1.0
+            out = np.empty((T, cols))
+            out[0] = y
+            drive = np.zeros(cols)
+            for k in range(n):
+                drive[:B] = forcing[k]
+                z = z + h * (self._ay * (self._by * (g - y) - z) + drive)
+                y = y + h * z
+                if (k + 1) % S == 0:
+                    out[(k + 1) // S] = y
+            self._rollout_cache[T] = out
+        return self._rollout_cache[T]
+
+    # ------------------------------------------------------------------ API
+    def fit(self, traj) -> DMP:
+        """Fit one trajectory (T, D) in [m]; returns self."""
+        self._check_params()
+        y = as_trajectory(traj, "DMP.fit: trajectory", dims=(1, 2, 3))
+        T = y.shape[0]
+        self._check_steps(T, "DMP")
+        p = self.parameters(y)
+        self.weights_, self.goal_ = p[:, :-1], p[:, -1]
+        self.start_ = y[0].copy()
+        self.start_velocity_ = np.gradient(y, 1.0 / (T - 1), axis=0, edge_order=2)[0]
+        self.n_steps_ = T
+        return self
+
+    def rollout(self, steps: int | None = None, start=None, goal=None) -> np.ndarray:
+        """Roll out the fitted DMP over ``steps`` samples of [0, 1]; optional new start/goal in [m]."""
+        if not hasattr(self, "weights_"):
+            raise NotFittedError("DMP: call fit(trajectory) before rollout")
+        T = self.n_steps_ if steps is None else int(steps)
+        if T < 2:
+            raise ParameterError(f"DMP.rollout: steps must be >= 2, got {steps}")
+        D = self.goal_.shape[0]
+        y0 = self.start_ if start is None else np.asarray(start, dtype=np.float64).reshape(D)
+        g = self.goal_ if goal is None else np.asarray(goal, dtype=np.float64).reshape(D)
+        v0 = self.start_velocity_ * (1.0 if start is None else 0.0)
+        params = np.concatenate([self.weights_, g[:, None], y0[:, None], v0[:, None]], axis=1)  # (D, B + 3)
+        return self.rollout_map(T) @ params.T
+
+
+class DMPInteractionPrimitive:
+    """DMP interaction primitive (Amor et al. 2014) with the common fit / predict API.
+
+    Args:
+        n_basis, alpha_y, beta_y, alpha_x, width_factor, ridge, substeps: of the
+            per-dimension :class:`DMP` (shared by human and robot).
+        cov_reg: relative diagonal loading of the parameter covariance (> 0).
+
+    Fitted attributes: ``params_`` (N, 2·D·(B+1)) per-demonstration parameters
+    (human then robot, ``[w, g]`` per dimension), ``mean_`` and ``cov_`` of the
+    joint Gaussian, ``robot_start_`` (D,), ``robot_start_velocity_`` (D,),
+    ``gripper_`` (T,), ``robot_mean_`` (T, D) training mean.
+    """
+
+    def __init__(
+        self,
+        n_basis: int = 30,
+        alpha_y: float = 25.0,
+        beta_y: float | None = None,
+        alpha_x: float = 4.0,
+        width_factor: float = 1.0,
+        ridge: float = 1e-8,
+        substeps: int = 10,
+        cov_reg: float = 1e-2,
+    ) -> None:
+        self.n_basis = n_basis
+        self.alpha_y = alpha_y
+        self.beta_y = beta_y
+        self.alpha_x = alpha_x
+        self.width_factor = width_factor
+        self.ridge = ridge
+        self.substeps = substeps
+        self.cov_reg = cov_reg
+        self._make_dmp()
+
+    def _make_dmp(self) -> DMP:
+        _number(self.cov_reg, "cov_reg", "DMPInteractionPrimitive")
+        try:
+            return DMP(self.n_basis, self.alpha_y, self.beta_y, self.alpha_x, self.width_factor, self.ridge,
+                       self.substeps)
+        except ParameterError as exc:
+            raise ParameterError(str(exc).replace("DMP:", "DMPInteractionPrimitive:", 1)) from None
+
+    def fit(self, demos: Sequence[Demonstration]) -> DMPInteractionPrimitive:
+        """Fit the joint Gaussian over human and robot DMP parameters; returns self."""
+        self._dmp = dmp = self._make_dmp()
+        demos = [demos] if isinstance(demos, Demonstration) else list(demos)
+        T, D = check_demonstrations(demos, min_count=2)
+        if int(self.n_basis) > T:
+            raise ParameterError(
+                f"DMPInteractionPrimitive: n_basis = {self.n_basis} exceeds the {T} steps of the "
+                f"demonstrations; use n_basis <= {T}"
+            )
+        H = np.stack([d.human for d in demos])
+        R = np.stack([d.robot for d in demos])
+        ph = dmp.parameters(H).reshape(len(demos), -1)
+        pr = dmp.parameters(R).reshape(len(demos), -1)
+        params = np.concatenate([ph, pr], axis=1)
+        mean = params.mean(axis=0)
+        diff = params - mean
+        cov = diff.T @ diff / (len(demos) - 1)
+        var = np.diag(cov)
+        floor = 1e-9 * max(float(var.max()), 1e-300)
+        cov = cov + float(self.cov_reg) * np.diag(np.maximum(var, floor))
+        n_h = ph.shape[1]
+        obs_idx = np.arange(n_h)
+        # eq 2.20-2.21 gain and posterior covariance, independent of the observation
+        mu0, post_cov = condition_gaussian(mean, cov, obs_idx, mean[:n_h])
+        s_rh = cov[n_h:, :n_h]
+        gain = np.linalg.solve(cov[:n_h, :n_h], s_rh.T).T
+        B1 = int(self.n_basis) + 1
+        vel = np.gradient(R, 1.0 / (T - 1), axis=1, edge_order=2)
+        self.robot_start_ = R[:, 0].mean(axis=0)
+        self.robot_start_velocity_ = vel[:, 0].mean(axis=0)
+        rmap = dmp.rollout_map(T)  # (T, B + 3)
+        self._rmap_wg = rmap[:, :B1]
+        self._start_traj = rmap[:, B1:] @ np.stack([self.robot_start_, self.robot_start_velocity_])  # (T, D)
+        pc = post_cov.reshape(D, B1, D, B1)
+        self._robot_cov = np.einsum("tb,dbec,tc->tde", self._rmap_wg, pc, self._rmap_wg)
+        self._robot_cov = 0.5 * (self._robot_cov + np.swapaxes(self._robot_cov, 1, 2))
+        self._gain, self._mu0, self._n_h = gain, mu0, n_h
+        self.params_, self.mean_, self.cov_ = params, mean, cov
+        self.n_steps_, self.dim_ = T, D
+        self.gripper_ = gripper_schedule(demos)
+        self.robot_mean_ = R.mean(axis=0)
+        return self
+
+    def robot_parameters(self, human) -> tuple[np.ndarray, np.ndarray]:
+        """Posterior mean (D, B + 1) and covariance of the robot's DMP parameters given ``human``."""
+        y = self._check_human(human)
+        ph = self._dmp.parameters(y).reshape(-1)
+        mu, cov = condition_gaussian(self.mean_, self.cov_, np.arange(self._n_h), ph)
+        return mu.reshape(self.dim_, -1), cov
+
+    def _check_human(self, human) -> np.ndarray:
+        if not hasattr(self, "mean_"):
+            raise NotFittedError("DMPInteractionPrimitive: call fit(demos) before predict")
+        y = as_trajectory(human, "DMPInteractionPrimitive.predict: human", dims=(self.dim_,))
+        if y.shape[0] != self.n_steps_:
+            raise ShapeError(
+                f"DMPInteractionPrimitive.predict: human has {y.shape[0]} steps but the model has "
+                f"{self.n_steps_}; resample it to the training length (tpinfer.resample)"
+            )
+        return y
+
+    def predict(self, human, known_frames: Mapping | None = None) -> Prediction:
+        """Predict the robot's trajectory from the full human trajectory (T, D) in [m].
+
+        ``known_frames`` is ignored (the method infers no frames). Returns a
+        :class:`Prediction`: robot roll-out of the conditioned robot DMP
+        (T, D), its exact per-step covariance (T, D, D) [m^2], ``frames = {}``,
+        the training gripper schedule and ``info["robot_parameters"]``.
+        """
+        if known_frames is not None and not isinstance(known_frames, Mapping):
+            raise ShapeError("DMPInteractionPrimitive.predict: known_frames must be a mapping or None")
+        y = self._check_human(human)
+        ph = self._dmp.parameters(y).reshape(-1)
+        pr = self._mu0 + self._gain @ (ph - self.mean_[: self._n_h])  # eq 2.20
+        pr = pr.reshape(self.dim_, -1)
+        robot = self._rmap_wg @ pr.T + self._start_traj
+        return Prediction(robot, self._robot_cov.copy(), {}, self.gripper_.copy(), {"robot_parameters": pr})
+
+
+__all__ = ["DMP", "DMPInteractionPrimitive"]
