@@ -33,6 +33,14 @@ def retrieve(model: TaskDrivenModel, frames: Mapping[str, Frame]) -> tuple[np.nd
     ``μ = Σ Σ_j Σ̂_j⁻¹ μ̂_j`` (eq 3.5). The precisions are mapped directly,
     ``Σ̂⁻¹ = A⁻ᵀ Σ⁻¹ A⁻¹``, from the model's stored inverses.
 
+    Blending by λ (eq 3.1): no frame is ever fully trusted. With rotation frames,
+    at a step where frame r saw zero variance (its Gaussian is N(μ̂_r, λI)) and
+    frame o saw raw variances c_i, the result is
+    ``μ = μ̂_r + K (μ̂_o - μ̂_r)`` with K's eigenvalues ``λ / (c_i + 2λ)``: between
+    ``λ/(c_max + 2λ)`` and ``λ/(c_min + 2λ) <= 1/2`` of the gap, towards frame o.
+    As λ → 0 the retrieval reproduces the exact frame; with the thesis' λ = 1e-3 m²
+    and c of a few cm² it moves a noticeable fraction of the gap.
+
     Args:
         model: a fitted :class:`TaskDrivenModel`.
         frames: a frame for every model frame name.
