@@ -1,0 +1,86 @@
+"""Bench part of the benchmark methods: interaction ProMP (K = 1, K = 2, partial) and DMP-IP.
+
+Data: 9 synthetic interactions x 200 steps x D = 3 (a human reach to a random
+goal, the robot's reach to a point linearly related to it). BLAS is pinned to
+one thread (threadpoolctl). ``promp_eq42_predict_ms`` times the textbook form
+of eq 4.2 (inverting the 600 x 600 matrix ``Σ_D + H Σ_w Hᵀ``) on the same
+model, as the baseline of ``promp_small_form_speedup``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from scenarios.bench import median_ms
+from tpinfer import Demonstration, DMPInteractionPrimitive, Frame, InteractionProMP
+
+
+def _demos(rng: np.random.Generator, n: int = 9, steps: int = 200, pattern: int | None = None) -> list[Demonstration]:
+    s = np.linspace(0.0, 1.0, steps)
+    mj = 10 * s**3 - 15 * s**4 + 6 * s**5
+    out = []
+    for i in range(n):
+        p = i % 2 if pattern is None else pattern
+        start = np.array([0.4, 0.3, 0.1]) + 0.01 * rng.standard_normal(3)
+        goal = np.array([0.1, -0.2, 0.1]) + 0.05 * rng.standard_normal(3) + np.array([0.4 * p, 0.0, 0.0])
+        human = start + mj[:, None] * (goal - start)
+        r_goal = goal + 0.1 if p == 0 else np.array([0.3, 0.3, 0.3]) - 1.5 * (goal - goal.mean())
+        robot = mj[:, None] * r_goal + np.sin(np.pi * s)[:, None] * np.array([0.0, 0.0, 0.1])
+        noise = rng.normal(scale=0.002, size=(2, steps, 3))
+        out.append(Demonstration(human + noise[0], robot + noise[1], {"human": Frame(np.eye(3), start)},
+                                 (s > 0.5).astype(float)))
+    return out
+
+
+def eq42_predict(model: InteractionProMP, human: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Robot mean and per-step covariance by eq 4.2 as written (observation-size inverse), K = 1."""
+    phi = model._phi
+    T, D = human.shape
+    B = phi.shape[1]
+    H = np.zeros((T * D, 2 * D * B))
+    for d in range(D):
+        H[d * T:(d + 1) * T, d * B:(d + 1) * B] = phi
+    mu, sig = model.weight_mean_[0], model.weight_cov_[0]
+    s_hw = H @ sig
+    gain = np.linalg.solve(model._sigma2 * np.eye(T * D) + s_hw @ H.T, s_hw).T  # Σ_w Hᵀ (Σ_D + H Σ_w Hᵀ)⁻¹
+    post_mu = mu + gain @ (human.T.reshape(-1) - H @ mu)
+    post_sig = sig - gain @ s_hw
+    w_r = post_mu[D * B:].reshape(D, B)
+    c_rr = post_sig[D * B:, D * B:].reshape(D, B, D, B)
+    return phi @ w_r.T, np.einsum("tb,dbec,tc->tde", phi, c_rr, phi)
+
+
+def bench_methods(quick: bool = False) -> dict[str, float]:
+    """``promp_fit_ms``, ``promp_predict_ms``, ``dmp_fit_ms``, ``dmp_predict_ms`` and more, medians in [ms]."""
+    rng = np.random.default_rng(0)
+    train = _demos(rng, pattern=0)
+    test = _demos(rng, n=1, pattern=0)[0]
+    mixed = _demos(rng, n=18)
+    reps = 20 if quick else 300
+    few = max(5, reps // 10)
+    partial = test.human[:100]
+    with threadpool_limits(limits=1):
+        model = InteractionProMP().fit(train)
+        out = {
+            "promp_fit_ms": median_ms(lambda: InteractionProMP().fit(train), repeats=few),
+            "promp_predict_ms": median_ms(lambda: model.predict(test.human), repeats=reps),
+            "promp_eq42_predict_ms": median_ms(lambda: eq42_predict(model, test.human), repeats=few),
+            "promp_partial_auto_predict_ms": median_ms(lambda: model.predict(partial, phase="auto"), repeats=few),
+        }
+        m_big, c_big = eq42_predict(model, test.human)
+        pred = model.predict(test.human)
+        if not (np.allclose(pred.robot, m_big, atol=1e-8) and np.allclose(pred.robot_cov, c_big, atol=1e-10)):
+            raise RuntimeError("bench_methods: the small-form and eq 4.2 ProMP predictions disagree")
+        out["promp_small_form_speedup"] = out["promp_eq42_predict_ms"] / out["promp_predict_ms"]
+        k2 = InteractionProMP(n_components=2, random_state=0).fit(mixed)
+        out["promp_k2_fit_ms"] = median_ms(lambda: InteractionProMP(n_components=2, random_state=0).fit(mixed),
+                                           repeats=max(3, reps // 30))
+        out["promp_k2_predict_ms"] = median_ms(lambda: k2.predict(test.human), repeats=reps)
+        out["dmp_fit_ms"] = median_ms(lambda: DMPInteractionPrimitive().fit(train), repeats=few)
+        dmp = DMPInteractionPrimitive().fit(train)
+        out["dmp_predict_ms"] = median_ms(lambda: dmp.predict(test.human), repeats=reps)
+    return out
+
+
+__all__ = ["bench_methods", "eq42_predict"]
