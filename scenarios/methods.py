@@ -8,7 +8,7 @@ Built-in names (DESIGN.md "Command line"):
 - ``mean``: the training mean, no inference (:class:`tpinfer.MeanTrajectory`),
 - ``oracle``: the test demonstration's own robot trajectory and gripper (it
   ignores the training set: an upper bound of what the robot can do),
-- ``module:Class``: a user's method, anything with ``fit(demos)`` and
+- ``module:Class`` or ``path/to/file.py:Class``: a user's method, anything with ``fit(demos)`` and
   ``predict(human)`` (or ``predict(human, known_frames=...)``); see
   ``examples/my_method.py``.
 
@@ -22,9 +22,15 @@ schedule.
 
 from __future__ import annotations
 
+import hashlib
 import importlib
+import importlib.util
 import inspect
+import os
+import sys
 from collections.abc import Mapping, Sequence
+from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -224,17 +230,20 @@ def _builtin_class(name: str) -> type:
 
 
 def _user_class(spec: str) -> type:
-    mod_name, _, cls_name = spec.partition(":")
+    mod_name, _, cls_name = spec.rpartition(":")
     if not mod_name or not cls_name:
         raise MethodImportError(
-            f"method {spec!r}: write a user method as module:Class, e.g. examples.my_method:MyMethod"
+            f"method {spec!r}: write a user method as module:Class or path/to/file.py:Class, "
+            "e.g. examples/my_method.py:NearestDemo"
         )
     try:
-        mod = importlib.import_module(mod_name)
+        mod = _import_user_module(mod_name)
+    except MethodImportError:
+        raise
     except ImportError as exc:
         raise MethodImportError(
             f"method {spec!r}: cannot import module {mod_name!r} ({exc}); "
-            "check the name and that its folder is on PYTHONPATH"
+            "check the name and that its folder is on PYTHONPATH (or give path/to/file.py:Class)"
         ) from exc
     except Exception as exc:
         raise MethodImportError(
@@ -252,6 +261,32 @@ def _user_class(spec: str) -> type:
         raise MethodImportError(f"method {spec!r}: class {cls_name!r} lacks {' and '.join(missing)}; "
                                 "a method needs fit(demos) and predict(human)")
     return obj
+
+
+def _import_user_module(mod_name: str) -> ModuleType:
+    """Import a module by dotted name (the working folder on the path, as ``python -m`` does) or file path."""
+    if mod_name.endswith(".py") or os.sep in mod_name or "/" in mod_name:
+        path = Path(mod_name).resolve()
+        if not path.is_file():
+            raise MethodImportError(f"method file {mod_name!r} does not exist")
+        name = "tpinfer_user_" + hashlib.sha256(str(path).encode()).hexdigest()[:12]
+        if name in sys.modules:
+            return sys.modules[name]
+        spec = importlib.util.spec_from_file_location(name, path)
+        if spec is None or spec.loader is None:
+            raise MethodImportError(f"method file {mod_name!r} cannot be loaded as Python")
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[name] = mod
+        try:
+            spec.loader.exec_module(mod)
+        except BaseException:
+            del sys.modules[name]
+            raise
+        return mod
+    cwd = os.getcwd()
+    if cwd not in sys.path and "" not in sys.path:
+        sys.path.append(cwd)
+    return importlib.import_module(mod_name)
 
 
 def _options(cls: type, name: str, task: Any) -> dict[str, Any]:

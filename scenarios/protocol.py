@@ -21,10 +21,8 @@ an exception.
 from __future__ import annotations
 
 import hashlib
-import inspect
 import math
 import time
-from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
@@ -174,8 +172,8 @@ def scores(task: Task, test: Demonstration, robot: np.ndarray) -> dict[str, floa
     """The thesis' metrics of a robot trajectory against the test demonstration's.
 
     ``task_error_m``: distance at the task point, in [m]; ``rmse_m``:
-    trajectory RMSE, in [m]; ``jerk``: the scalar jerk measure of
-    :func:`tpinfer.metrics.jerk` over the demonstration's real duration.
+    trajectory RMSE, in [m]; ``jerk``: the RMS jerk of :func:`tpinfer.metrics.jerk`
+    over the robot's real duration, in [m/s^3].
     """
     from tpinfer import metrics
 
@@ -183,16 +181,17 @@ def scores(task: Task, test: Demonstration, robot: np.ndarray) -> dict[str, floa
     out: dict[str, float | None] = {
         "task_error_m": None if idx is None else float(metrics.task_point_error(robot, test.robot, int(idx))),
         "rmse_m": float(metrics.rmse(robot, test.robot)),
-        "jerk": float(metrics.jerk(robot, test.duration or 1.0)[1]),
+        "jerk": float(metrics.jerk(robot, robot_duration(test))[1]),
     }
     return {k: (v if v is None or math.isfinite(v) else None) for k, v in out.items()}
 
 
-def jerk_profile(robot: np.ndarray, duration: float | None) -> np.ndarray:
-    """The (T,) jerk profile of a trajectory over ``duration`` [s] (Fig 6.6)."""
+def jerk_profile(robot: np.ndarray, demo: Demonstration) -> np.ndarray:
+    """The (T - 3,) jerk magnitude profile in [m/s^3] of a robot trajectory played over ``demo``'s
+    robot duration (Fig 6.6)."""
     from tpinfer import metrics
 
-    return np.asarray(metrics.jerk(robot, duration or 1.0)[0], dtype=np.float64)
+    return np.asarray(metrics.jerk(robot, robot_duration(demo))[0], dtype=np.float64)
 
 
 def run_episode(
@@ -257,72 +256,47 @@ def simulate(
 ) -> dict[str, Any]:
     """Execute a robot trajectory (T, 3) and gripper schedule (T,) in the demonstration's scene.
 
-    Returns the physical part of a result dict: ``success``, ``predicates``,
-    ``failure``, ``sim_time_s``, ``warnings``, ``physics_steps``,
-    ``tracking_rmse_m``. A planning error of the task (an unreachable target)
-    becomes a failure.
+    Runs :func:`scenarios.demos.execute_trajectory` (scene, human replay, the
+    Jaco tracking the plan, the task's predicates) and returns the physical
+    part of a result dict: ``success``, ``predicates``, ``failure``,
+    ``sim_time_s``, ``warnings``, ``physics_steps``, ``tracking_rmse_m``. A
+    planning error of the task (a bad trajectory, an unreachable target)
+    becomes a failure; a :class:`sim.errors.SimError` (e.g. a video file that
+    cannot be written) propagates.
     """
+    from scenarios.demos import execute_trajectory
+
+    robot = np.asarray(robot, dtype=np.float64)
+    gripper = np.asarray(gripper, dtype=np.float64)
     try:
-        scene = task.scene(demo)
-        human = task.human_replay(demo)
-        plan = task.robot_plan(np.asarray(robot, dtype=np.float64), np.asarray(gripper, dtype=np.float64), demo)
-        preds = task.predicates(demo)
+        ep = execute_trajectory(task, demo, robot, gripper, seed=int(seed), video=video)
     except TPInferError as exc:
         return {"success": False, "failure": _reason("planning failed", exc)}
-    ep = _sim_run_episode()(scene, human, plan, preds, seed=seed, video=video, prediction=robot)
-    out: dict[str, Any] = {
+    plan_times = np.linspace(0.0, robot_duration(demo), robot.shape[0])
+    return {
         "success": bool(ep.success) and ep.failure is None,
         "predicates": {str(k): bool(v) for k, v in dict(ep.predicates).items()},
         "failure": ep.failure,
         "sim_time_s": float(ep.sim_time_s),
         "warnings": int(ep.warnings),
         "physics_steps": int(ep.physics_steps),
-        "tracking_rmse_m": _tracking_rmse(plan, ep),
+        "tracking_rmse_m": _tracking_rmse(plan_times, robot, ep),
     }
-    return out
 
 
-def _sim_run_episode() -> Callable[..., Any]:
-    """``sim.episode.run_episode`` wrapped to the keywords it accepts."""
-    from sim.episode import run_episode as sim_run
-
-    params = inspect.signature(sim_run).parameters
-    var_kw = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
-
-    def call(scene, human, plan, preds, **kw: Any):
-        video = kw.pop("video", None)
-        prediction = kw.pop("prediction", None)
-        kw = {k: v for k, v in kw.items() if var_kw or k in params}
-        if video is None:
-            return sim_run(scene, human, plan, preds, **kw)
-        return _with_video(sim_run, scene, human, plan, preds, video, prediction, kw)
-
-    return call
+def robot_duration(demo: Demonstration) -> float:
+    """Real duration of the robot's movement in [s] (``meta["robot_duration"]``, else the demo's)."""
+    d = demo.meta.get("robot_duration", demo.duration)
+    return float(d) if d else 1.0
 
 
-def _with_video(sim_run, scene, human, plan, preds, video: str, prediction, kw: Mapping[str, Any]):
-    """Run the episode with a :class:`sim.render.VideoRecorder` observing it."""
-    from sim import render
-
-    rec = render.VideoRecorder(video)
-    kwargs = dict(kw)
-    kwargs["observer"] = render.observer(rec, polyline=prediction) if hasattr(render, "observer") else rec
-    try:
-        return sim_run(scene, human, plan, preds, **kwargs)
-    finally:
-        close = getattr(rec, "close", None)
-        if callable(close):
-            close()
-
-
-def _tracking_rmse(plan: Any, ep: Any) -> float | None:
+def _tracking_rmse(plan_times: np.ndarray, plan_points: np.ndarray, ep: Any) -> float | None:
     """RMSE in [m] between the executed tracked point and the plan, at the executed times."""
     ee = np.asarray(getattr(ep, "ee_trajectory", np.zeros((0, 3))), dtype=np.float64)
     times = np.asarray(getattr(ep, "ee_times", np.zeros(0)), dtype=np.float64)
     if ee.ndim != 2 or ee.shape[0] < 2 or times.shape != (ee.shape[0],):
         return None
-    pts = np.asarray(plan.points, dtype=np.float64)
-    pt = np.asarray(plan.times, dtype=np.float64)
+    pts, pt = plan_points, plan_times
     ref = np.stack([np.interp(times, pt, pts[:, d]) for d in range(pts.shape[1])], axis=1)
     val = float(np.sqrt(np.mean(np.sum((ee - ref) ** 2, axis=1))))
     return val if math.isfinite(val) else None

@@ -47,8 +47,8 @@ def _specs(n_demos=3, methods=("tp", "promp"), seed=7):
 
 
 def _strip(results):
-    return sorted((json.dumps({k: v for k, v in r.items() if k not in protocol.TIMING_KEYS}, sort_keys=True)
-                   for r in results))
+    return sorted(json.dumps({k: v for k, v in r.items() if k not in protocol.TIMING_KEYS}, sort_keys=True)
+                   for r in results)
 
 
 def test_results_are_written_one_line_per_episode(tmp_path):
@@ -112,11 +112,11 @@ def test_killed_sweep_resumes_with_exactly_one_result_per_episode(tmp_path):
     log = tmp_path / "calls.log"
     env = dict(os.environ, SWEEP_CALL_LOG=str(log), SWEEP_FAKE_SLEEP="0.3")
     code = (
-        "import sys; sys.path.insert(0, {here!r})\n"
+        f"import sys; sys.path.insert(0, {str(HERE)!r})\n"
         "from test_sweep import fake_episode, _specs\n"
         "from scenarios.sweep import run_sweep\n"
-        "run_sweep(_specs(n_demos=4), {out!r}, workers=2, progress=False, episode_fn=fake_episode)\n"
-    ).format(here=str(HERE), out=str(tmp_path))
+        f"run_sweep(_specs(n_demos=4), {str(tmp_path)!r}, workers=2, progress=False, episode_fn=fake_episode)\n"
+    )
     proc = subprocess.Popen([sys.executable, "-c", code], env=env, start_new_session=True)
     path = tmp_path / "results.jsonl"
     deadline = time.monotonic() + 60

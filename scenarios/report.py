@@ -1,0 +1,433 @@
+"""Reports of a sweep: ``summary.json``, thesis-style plots and ``report.md``.
+
+- :func:`summarize`: per task, method and protocol the success rate, mean and
+  standard deviation (sample, ddof = 1) of the task-point error [m], the
+  trajectory RMSE [m] and the jerk [m/s^3], per position and overall, with
+  counts and failures by reason.
+- Plots (matplotlib, Agg): box plots of task-point error and RMSE per
+  position for Test 1 and Test 2 (thesis Fig 6.2, 6.5), a model plot with the
+  demonstrations and the predicted trajectory (Fig 6.3, B.1), jerk profiles
+  (Fig 6.6) and success rates per task and method.
+- ``report.md``: the measured figures beside the thesis' table (DESIGN.md,
+  "The thesis in numbers") and, per task and metric, whether the ordering
+  of TP-inference and ProMP agrees with the thesis.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import Counter, defaultdict
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from scenarios.sweep import jsonable
+
+#: The thesis' numbers (DESIGN.md "The thesis in numbers"): mean over positions, in [m].
+#: {task: {metric: {(method, protocol): value}}}, metric "task_error_m" or "rmse_m".
+THESIS: dict[str, dict[str, dict[tuple[str, str], float]]] = {
+    "cuppile": {
+        "task_error_m": {("tp", "test1"): 0.0156, ("promp", "test1"): 0.0096,
+                         ("tp", "test2"): 0.0186, ("promp", "test2"): 0.0089},
+        "rmse_m": {("tp", "test1"): 0.0550, ("promp", "test1"): 0.0386,
+                   ("tp", "test2"): 0.0761, ("promp", "test2"): 0.0521},
+    },
+    "tower": {
+        "task_error_m": {("tp", "test1"): 0.0244, ("promp", "test1"): 0.0098,
+                         ("tp", "test2"): 0.0295, ("promp", "test2"): 0.0128},
+        "rmse_m": {("tp", "test1"): 0.0485, ("promp", "test1"): 0.0399,
+                   ("tp", "test2"): 0.0715, ("promp", "test2"): 0.0536},
+    },
+    "drink": {
+        "task_error_m": {("tp", "test1"): 0.0135, ("promp", "test1"): 0.1560,
+                         ("tp", "test2"): 0.0174, ("promp", "test2"): 0.1738},
+        "rmse_m": {("tp", "test1"): 0.0463, ("promp", "test1"): 0.1017,
+                   ("tp", "test2"): 0.0385, ("promp", "test2"): 0.1145},
+    },
+    "signature": {
+        "rmse_m": {("tp", "test1"): 0.0459, ("promp", "test1"): 0.1086,
+                   ("tp", "test2"): 0.0574, ("promp", "test2"): 0.1680},
+    },
+}
+
+#: How the thesis names each task's task-point error.
+TASK_POINT_NAME: dict[str, str] = {
+    "cuppile": "end-position error", "tower": "mid-position error", "drink": "cup-position error",
+}
+
+METRICS: tuple[str, ...] = ("task_error_m", "rmse_m", "jerk")
+METRIC_LABEL: dict[str, str] = {"task_error_m": "task-point error [m]", "rmse_m": "trajectory RMSE [m]",
+                                "jerk": "RMS jerk [m/s^3]"}
+_PROTO_LABEL = {"test1": "Test 1", "test2": "Test 2"}
+
+
+# ---------------------------------------------------------------- summary
+def _stats(values: Iterable[float | None]) -> dict[str, float | int | None]:
+    v = np.array([x for x in values if x is not None and math.isfinite(x)], dtype=np.float64)
+    if v.size == 0:
+        return {"n": 0, "mean": None, "std": None, "median": None, "min": None, "max": None}
+    return {"n": int(v.size), "mean": float(v.mean()), "std": float(v.std(ddof=1)) if v.size > 1 else 0.0,
+            "median": float(np.median(v)), "min": float(v.min()), "max": float(v.max())}
+
+
+def failure_reason(result: dict[str, Any]) -> str | None:
+    """A short category of why an episode failed (None when it succeeded).
+
+    The failure text up to its first ``:`` ("method fit failed", "unreachable
+    target", ...), else ``"predicate false: <names>"``.
+    """
+    if result.get("failure"):
+        return str(result["failure"]).split(":", 1)[0].strip() or "failure"
+    if result.get("success"):
+        return None
+    false = sorted(k for k, v in (result.get("predicates") or {}).items() if not v)
+    return "predicate false: " + ",".join(false) if false else "not successful"
+
+
+def _group_stats(rs: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    n = len(rs)
+    out: dict[str, Any] = {
+        "n": n,
+        "n_success": sum(bool(r.get("success")) for r in rs),
+        "n_failed": sum(bool(r.get("failure")) for r in rs),
+        "success_rate": (sum(bool(r.get("success")) for r in rs) / n) if n else None,
+    }
+    for m in METRICS:
+        out[m] = _stats(r.get(m) for r in rs)
+    out["failures"] = dict(sorted(Counter(x for x in map(failure_reason, rs) if x).items()))
+    return out
+
+
+def summarize(results: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Summary of sweep results: ``{"episodes": N, "tasks": {task: {method: {protocol: stats}}}}``.
+
+    ``stats`` holds ``n``, ``n_success``, ``n_failed``, ``success_rate``,
+    ``task_error_m`` / ``rmse_m`` / ``jerk`` as ``{n, mean, std, median, min,
+    max}``, ``failures`` ``{reason: count}`` and ``positions`` ``{"1": the same
+    without positions}``. ``std`` is the sample standard deviation.
+    """
+    groups: dict[tuple[str, str, str], list[dict[str, Any]]] = defaultdict(list)
+    for r in results:
+        groups[(r["task"], r["method"], r["protocol"])].append(r)
+    tasks: dict[str, Any] = {}
+    for (task, method, proto), rs in sorted(groups.items()):
+        st = _group_stats(rs)
+        by_pos: dict[int, list[dict[str, Any]]] = defaultdict(list)
+        for r in rs:
+            by_pos[int(r["position"])].append(r)
+        st["positions"] = {str(p): _group_stats(by_pos[p]) for p in sorted(by_pos)}
+        tasks.setdefault(task, {}).setdefault(method, {})[proto] = st
+    return {"episodes": len(results), "tasks": tasks}
+
+
+# ---------------------------------------------------------------- orderings
+def orderings(summary: dict[str, Any]) -> list[dict[str, Any]]:
+    """Per task, metric and protocol: does ``tp`` vs ``promp`` order as in the thesis?
+
+    Each row: task, metric, protocol, thesis_tp, thesis_promp, ours_tp,
+    ours_promp (means, [m]) and ``agrees`` (True/False, None when not measured).
+    """
+    rows = []
+    for task, metrics in THESIS.items():
+        for metric, vals in metrics.items():
+            for proto in ("test1", "test2"):
+                t_tp, t_pm = vals[("tp", proto)], vals[("promp", proto)]
+                ours = summary.get("tasks", {}).get(task, {})
+                o_tp = ours.get("tp", {}).get(proto, {}).get(metric, {}).get("mean")
+                o_pm = ours.get("promp", {}).get(proto, {}).get(metric, {}).get("mean")
+                agrees = None if o_tp is None or o_pm is None else (o_tp < o_pm) == (t_tp < t_pm)
+                rows.append({"task": task, "metric": metric, "protocol": proto, "thesis_tp": t_tp,
+                             "thesis_promp": t_pm, "ours_tp": o_tp, "ours_promp": o_pm, "agrees": agrees})
+    return rows
+
+
+def ordering_sentence(row: dict[str, Any]) -> str:
+    """One plain sentence about an :func:`orderings` row."""
+    name = TASK_POINT_NAME.get(row["task"], "task-point error") if row["metric"] == "task_error_m" else "RMSE"
+    where = f"{row['task']}, {name}, {_PROTO_LABEL[row['protocol']]}"
+    thesis = "TP-inference lower than ProMP" if row["thesis_tp"] < row["thesis_promp"] else \
+        "ProMP lower than TP-inference"
+    if row["agrees"] is None:
+        return f"- {where}: not measured here (thesis: {thesis})."
+    ours = "TP-inference lower" if row["ours_tp"] < row["ours_promp"] else "ProMP lower"
+    verdict = "agrees with" if row["agrees"] else "differs from"
+    return (f"- {where}: {ours} ({row['ours_tp']:.4f} m vs {row['ours_promp']:.4f} m); "
+            f"this {verdict} the thesis ({thesis}: {row['thesis_tp']:.4f} m vs {row['thesis_promp']:.4f} m).")
+
+
+# ---------------------------------------------------------------- plots
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _methods_of(results: Sequence[dict[str, Any]]) -> list[str]:
+    order = ["tp", "promp", "dmp", "mean", "oracle"]
+    found = {r["method"] for r in results}
+    return [m for m in order if m in found] + sorted(found - set(order))
+
+
+_COLORS = {"tp": "tab:blue", "promp": "tab:green", "dmp": "tab:purple", "mean": "tab:gray", "oracle": "tab:orange"}
+
+
+def plot_boxes(results: Sequence[dict[str, Any]], task: str, metric: str, path: Path) -> Path | None:
+    """Box plot of ``metric`` per position, Test 1 and Test 2 side by side (Fig 6.2, 6.5)."""
+    rs = [r for r in results if r["task"] == task and r.get(metric) is not None]
+    if not rs:
+        return None
+    plt = _plt()
+    methods = _methods_of(rs)
+    positions = sorted({int(r["position"]) for r in rs})
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    width = 0.8 / max(len(methods), 1)
+    for ax, proto in zip(axes, ("test1", "test2"), strict=True):
+        for j, m in enumerate(methods):
+            data = [[r[metric] for r in rs if r["method"] == m and r["protocol"] == proto
+                     and int(r["position"]) == p] for p in positions]
+            xs = [i + (j - (len(methods) - 1) / 2) * width for i in range(len(positions))]
+            keep = [(x, d) for x, d in zip(xs, data, strict=True) if d]
+            if not keep:
+                continue
+            bp = ax.boxplot([d for _, d in keep], positions=[x for x, _ in keep], widths=width * 0.9,
+                            patch_artist=True, manage_ticks=False)
+            for box in bp["boxes"]:
+                box.set_facecolor(_COLORS.get(m, "tab:red"))
+                box.set_alpha(0.6)
+            ax.plot([], [], color=_COLORS.get(m, "tab:red"), lw=6, alpha=0.6, label=m)
+        ax.set_xticks(range(len(positions)), [str(p) for p in positions])
+        ax.set_xlabel("position")
+        ax.set_title(f"{task}: {_PROTO_LABEL[proto]}")
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].set_ylabel(METRIC_LABEL[metric])
+    axes[1].legend(loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def plot_success(summary: dict[str, Any], path: Path) -> Path | None:
+    """Bar chart of the success rate per task and method, Test 1 and Test 2."""
+    tasks = sorted(summary.get("tasks", {}))
+    if not tasks:
+        return None
+    plt = _plt()
+    methods = sorted({m for t in tasks for m in summary["tasks"][t]},
+                     key=lambda m: (["tp", "promp", "dmp", "mean", "oracle"] + [m]).index(m))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    width = 0.8 / max(len(methods), 1)
+    for ax, proto in zip(axes, ("test1", "test2"), strict=True):
+        for j, m in enumerate(methods):
+            vals = [summary["tasks"][t].get(m, {}).get(proto, {}).get("success_rate") for t in tasks]
+            xs = [i + (j - (len(methods) - 1) / 2) * width for i in range(len(tasks))]
+            ax.bar(xs, [v or 0.0 for v in vals], width=width * 0.95, color=_COLORS.get(m, "tab:red"), label=m)
+        ax.set_xticks(range(len(tasks)), tasks)
+        ax.set_ylim(0, 1.05)
+        ax.set_title(f"success rate, {_PROTO_LABEL[proto]}")
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].set_ylabel("success rate")
+    axes[1].legend(loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def plot_model(task: str, position: int, demo: int, protocol_name: str, methods: Sequence[str], seed: int,
+               path: Path) -> Path | None:
+    """Demonstrations (black), the test demonstration (red) and each method's prediction (Fig 6.3, B.1).
+
+    Four panels over normalised time: human x and y, robot x and y; the
+    predictions carry a 2-sigma band where the method gives a covariance.
+    """
+    from scenarios import protocol
+
+    preds = {m: protocol.predict(task, position, demo, m, protocol_name, seed) for m in methods}
+    first = next(iter(preds.values()), None)
+    if first is None:
+        return None
+    plt = _plt()
+    fig, axes = plt.subplots(1, 4, figsize=(15, 3.6))
+    panels = [("human", 0, "Hx [m]"), ("human", 1, "Hy [m]"), ("robot", 0, "Rx [m]"), ("robot", 1, "Ry [m]")]
+    for ax, (who, k, label) in zip(axes, panels, strict=True):
+        for d in first.train:
+            traj = getattr(d, who)
+            ax.plot(np.linspace(0, 1, len(traj)), traj[:, k], color="black", lw=0.8, alpha=0.7)
+        test = getattr(first.test, who)
+        t = np.linspace(0, 1, len(test))
+        ax.plot(t, test[:, k], color="red", lw=1.5, label="test demonstration")
+        if who == "robot":
+            for m, p in preds.items():
+                if p.prediction is None:
+                    continue
+                r = p.prediction.robot
+                sd = np.sqrt(np.maximum(p.prediction.robot_cov[:, k, k], 0.0))
+                c = _COLORS.get(m, "tab:red")
+                ax.plot(t, r[:, k], color=c, lw=1.5, label=m)
+                if np.any(sd > 0):
+                    ax.fill_between(t, r[:, k] - 2 * sd, r[:, k] + 2 * sd, color=c, alpha=0.15)
+        ax.set_xlabel("normalised time")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[-1].legend(fontsize=7, loc="best")
+    fig.suptitle(f"{task}, position {position}, demonstration {demo}, {_PROTO_LABEL[protocol_name]}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def plot_jerk(task: str, position: int, protocol_name: str, methods: Sequence[str], seed: int,
+              path: Path) -> Path | None:
+    """Jerk profiles per trajectory at one position: the demonstrations and each method (Fig 6.6)."""
+    from scenarios import protocol
+
+    demos = protocol.demonstrations(task, position, seed)
+    plt = _plt()
+    fig, axes = plt.subplots(1, 1 + len(methods), figsize=(4 * (1 + len(methods)), 3.4), sharey=True)
+    axes = np.atleast_1d(axes)
+    for d in demos:
+        prof = protocol.jerk_profile(d.robot, d)
+        axes[0].plot(np.linspace(0, 1, len(prof)), prof, lw=0.8)
+    axes[0].set_title("demonstrations")
+    for ax, m in zip(axes[1:], methods, strict=True):
+        for k in range(1, len(demos) + 1):
+            p = protocol.predict(task, position, k, m, protocol_name, seed)
+            if p.prediction is None:
+                continue
+            prof = protocol.jerk_profile(p.prediction.robot, p.test)
+            ax.plot(np.linspace(0, 1, len(prof)), prof, lw=0.8)
+        ax.set_title(f"{m}, {_PROTO_LABEL[protocol_name]}")
+    for ax in axes:
+        ax.set_xlabel("normalised time")
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("jerk [m/s^3]")
+    fig.suptitle(f"{task}, position {position}: jerk per trajectory")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+# ---------------------------------------------------------------- report.md
+def _fmt(x: float | None, nd: int = 4) -> str:
+    return "n/a" if x is None else f"{x:.{nd}f}"
+
+
+def _mean(summary: dict[str, Any], task: str, method: str, proto: str, metric: str) -> float | None:
+    return summary.get("tasks", {}).get(task, {}).get(method, {}).get(proto, {}).get(metric, {}).get("mean")
+
+
+def render_markdown(summary: dict[str, Any], plots: dict[str, str], *, command: str | None = None,
+                    wall_time_s: float | None = None) -> str:
+    """The text of ``report.md``."""
+    lines = ["# Evaluation report", ""]
+    if command:
+        lines += ["Regenerate with:", "", "```bash", command, "```", ""]
+    lines.append(f"Episodes: {summary.get('episodes', 0)}."
+                 + (f" Sweep wall time: {wall_time_s:.1f} s." if wall_time_s is not None else ""))
+    lines += ["", "## Success rates (physics)", "", "| task | method | Test 1 | Test 2 |", "|---|---|---|---|"]
+    for task, methods in summary.get("tasks", {}).items():
+        for m, protos in methods.items():
+            cells = []
+            for proto in ("test1", "test2"):
+                st = protos.get(proto)
+                cells.append("n/a" if not st else f"{st['success_rate']:.2f} ({st['n_success']}/{st['n']})")
+            lines.append(f"| {task} | {m} | {cells[0]} | {cells[1]} |")
+    lines += ["", "## Beside the thesis (mean over positions, metres)", "",
+              "| task | metric | thesis TP T1 | ours TP T1 | thesis ProMP T1 | ours ProMP T1 "
+              "| thesis TP T2 | ours TP T2 | thesis ProMP T2 | ours ProMP T2 |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+    for task, metrics in THESIS.items():
+        for metric, vals in metrics.items():
+            name = TASK_POINT_NAME.get(task, "task-point error") if metric == "task_error_m" else "trajectory RMSE"
+            cells = []
+            for proto in ("test1", "test2"):
+                for m in ("tp", "promp"):
+                    cells += [_fmt(vals[(m, proto)]), _fmt(_mean(summary, task, m, proto, metric))]
+            lines.append(f"| {task} | {name} | " + " | ".join(cells) + " |")
+    lines += ["", "## Ordering of TP-inference and ProMP against the thesis", ""]
+    rows = orderings(summary)
+    lines += [ordering_sentence(r) for r in rows]
+    measured = [r for r in rows if r["agrees"] is not None]
+    if measured:
+        n_ok = sum(r["agrees"] for r in measured)
+        lines += ["", f"The ordering agrees with the thesis in {n_ok} of {len(measured)} measured comparisons."]
+    lines += ["", "## Failures by reason", ""]
+    any_fail = False
+    for task, methods in summary.get("tasks", {}).items():
+        for m, protos in methods.items():
+            for proto, st in protos.items():
+                if st["failures"]:
+                    any_fail = True
+                    reasons = ", ".join(f"{k} ({v})" for k, v in st["failures"].items())
+                    lines.append(f"- {task} / {m} / {_PROTO_LABEL.get(proto, proto)}: {reasons}")
+    if not any_fail:
+        lines.append("None.")
+    if plots:
+        lines += ["", "## Plots", ""]
+        for name, rel in plots.items():
+            lines += [f"### {name}", "", f"![{name}]({rel})", ""]
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def write_report(results: Sequence[dict[str, Any]], out_dir: str | Path, *, seed: int = 0, plots: bool = True,
+                 command: str | None = None, wall_time_s: float | None = None) -> dict[str, Path]:
+    """Write ``summary.json``, the plots (into ``out_dir/plots``) and ``report.md``; return their paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = summarize(results)
+    summary["orderings"] = orderings(summary)
+    if wall_time_s is not None:
+        summary["wall_time_s"] = wall_time_s
+    paths: dict[str, Path] = {"summary": out / "summary.json"}
+    paths["summary"].write_text(json.dumps(jsonable(summary), indent=1, sort_keys=True, allow_nan=False) + "\n")
+    rel: dict[str, str] = {}
+    if plots and results:
+        plot_dir = out / "plots"
+        plot_dir.mkdir(exist_ok=True)
+        made = _make_plots(results, summary, plot_dir, seed)
+        for name, p in made.items():
+            paths[name] = p
+            rel[name] = str(p.relative_to(out))
+    paths["report"] = out / "report.md"
+    paths["report"].write_text(render_markdown(summary, rel, command=command, wall_time_s=wall_time_s))
+    return paths
+
+
+def _make_plots(results: Sequence[dict[str, Any]], summary: dict[str, Any], plot_dir: Path,
+                seed: int) -> dict[str, Path]:
+    made: dict[str, Path] = {}
+    p = plot_success(summary, plot_dir / "success.png")
+    if p:
+        made["success rates"] = p
+    for task in sorted({r["task"] for r in results}):
+        rs = [r for r in results if r["task"] == task]
+        for metric in ("task_error_m", "rmse_m"):
+            p = plot_boxes(rs, task, metric, plot_dir / f"box_{task}_{metric}.png")
+            if p:
+                made[f"{task}: {METRIC_LABEL[metric]} per position"] = p
+        model_methods = [m for m in _methods_of(rs) if m in ("tp", "promp", "dmp", "mean")]
+        if not model_methods:
+            continue
+        # the model plot shows the Test 1 episode with the largest task error of the first method (Fig 6.3)
+        cand = [r for r in rs if r["method"] == model_methods[0] and r.get("rmse_m") is not None]
+        if cand:
+            worst = max(cand, key=lambda r: (r.get("task_error_m") or r["rmse_m"] or 0.0))
+            p = plot_model(task, int(worst["position"]), int(worst["demo"]), worst["protocol"], model_methods,
+                           seed, plot_dir / f"model_{task}.png")
+            if p:
+                made[f"{task}: model and prediction"] = p
+        pos = min(int(r["position"]) for r in rs)
+        p = plot_jerk(task, pos, "test1", model_methods, seed, plot_dir / f"jerk_{task}.png")
+        if p:
+            made[f"{task}: jerk profiles"] = p
+    return made

@@ -1,0 +1,143 @@
+"""The tpinfer-sim command line: user errors exit 2 with one line; run, execute, eval, view."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_protocol import DESIGN_KEYS, fake_physics  # noqa: F401  (fixture)
+
+from scenarios import protocol
+from scenarios.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _one_error_line(capsys, code, argv, match):
+    rc = main(argv) if code is None else code
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("tpinfer-sim: error: "), err
+    assert match in lines[0], lines[0]
+    assert "Traceback" not in err
+
+
+def _usage_error(capsys, argv, match):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    _one_error_line(capsys, exc.value.code, argv, match)
+
+
+@pytest.mark.parametrize(("argv", "match"), [
+    (["run", "nosuchtask"], "unknown task 'nosuchtask'"),
+    (["run", "fake_line", "--method", "nosuch"], "unknown method 'nosuch'"),
+    (["run", "fake_line", "--position", "7"], "position 7 is out of range"),
+    (["run", "fake_line", "--demo", "0"], "demonstration 0 is out of range"),
+    (["run", "fake_line", "--method", "no_such_mod_xyz:Cls"], "cannot import module"),
+    (["run", "fake_line", "--method", "examples.my_method:Missing"], "no attribute 'Missing'"),
+    (["eval", "--tasks", "fake_line", "--methods", "tp,bogus"], "unknown method 'bogus'"),
+    (["execute", "fake_line", "--position", "1", "--demo", "1", "--trajectory", "/no/such.npz"], "no such file"),
+    (["run", "fake_line", "--video", "/no/such/dir/ep.mp4"], "does not exist"),
+])
+def test_user_errors_exit_2_with_one_line(capsys, monkeypatch, argv, match):
+    monkeypatch.chdir(ROOT)
+    _one_error_line(capsys, None, argv, match)
+
+
+def test_argparse_errors_are_one_line_too(capsys):
+    _usage_error(capsys, ["run"], "the following arguments are required: task")
+    _usage_error(capsys, ["run", "cuppile", "--position", "two"], "invalid int value")
+    _usage_error(capsys, ["eval", "--positions", "1,x"], "expected numbers")
+    _usage_error(capsys, ["frobnicate"], "invalid choice")
+
+
+def test_unreadable_trajectory_files(capsys, tmp_path):
+    bad = tmp_path / "bad.npz"
+    bad.write_text("not a zip file")
+    _one_error_line(capsys, None, ["execute", "fake_line", "--position", "1", "--demo", "1",
+                                   "--trajectory", str(bad)], "not a readable npz")
+    wrong = tmp_path / "wrong.npz"
+    np.savez(wrong, robot=np.zeros((10, 2)), gripper=np.zeros(10))
+    _one_error_line(capsys, None, ["execute", "fake_line", "--position", "1", "--demo", "1",
+                                   "--trajectory", str(wrong)], "robot must be (T, 3)")
+    missing = tmp_path / "missing.npz"
+    np.savez(missing, robot=np.zeros((10, 3)))
+    _one_error_line(capsys, None, ["execute", "fake_line", "--position", "1", "--demo", "1",
+                                   "--trajectory", str(missing)], "missing array(s) gripper")
+
+
+def test_view_without_display_says_so(capsys, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    _one_error_line(capsys, None, ["view", "fake_line"], "needs a display")
+
+
+def test_run_json_has_the_design_keys(capsys, fake_physics):  # noqa: F811
+    assert main(["run", "fake_line", "--position", "2", "--demo", "3", "--method", "oracle",
+                 "--protocol", "test1", "--seed", "4", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert DESIGN_KEYS <= set(out)
+    assert (out["position"], out["demo"], out["method"], out["protocol"], out["seed"]) == (2, 3, "oracle",
+                                                                                          "test1", 4)
+    assert out["success"] is True and out["failure"] is None
+
+
+def test_run_human_summary(capsys, fake_physics, tmp_path):  # noqa: F811
+    video = tmp_path / "ep.mp4"
+    assert main(["run", "fake_line", "--method", "mean", "--video", str(video)]) == 0
+    out = capsys.readouterr().out
+    assert "success: no" in out and "on_top no" in out and f"video: {video}" in out
+    assert "task-point error" in out and "RMSE" in out
+
+
+def test_user_method_from_the_example_runs(capsys, fake_physics, monkeypatch):  # noqa: F811
+    monkeypatch.chdir(ROOT)
+    assert main(["run", "fake_line", "--method", "examples/my_method.py:NearestDemo", "--protocol", "test1",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["method"] == "examples/my_method.py:NearestDemo"
+    assert out["success"] is True and out["rmse_m"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_execute_the_demonstration_and_a_shifted_copy(capsys, fake_physics, tmp_path):  # noqa: F811
+    demo = protocol.demonstrations("fake_line", 1, 0)[2]
+    good, bad = tmp_path / "good.npz", tmp_path / "bad.npz"
+    np.savez(good, robot=demo.robot, gripper=demo.gripper)
+    np.savez(bad, robot=demo.robot + [0.04, 0.0, 0.0], gripper=demo.gripper)
+    assert main(["execute", "fake_line", "--position", "1", "--demo", "3", "--trajectory", str(good),
+                 "--json"]) == 0
+    ok = json.loads(capsys.readouterr().out)
+    assert main(["execute", "fake_line", "--position", "1", "--demo", "3", "--trajectory", str(bad),
+                 "--json"]) == 0
+    off = json.loads(capsys.readouterr().out)
+    assert ok["success"] is True and ok["task_error_m"] == 0.0
+    assert off["success"] is False and off["task_error_m"] == pytest.approx(0.04)
+
+
+def test_eval_writes_results_summary_and_report(capsys, fake_physics, tmp_path):  # noqa: F811
+    out = tmp_path / "ev"
+    argv = ["eval", "--tasks", "fake_line", "--methods", "tp,oracle", "--positions", "1", "--demos", "1-2",
+            "--workers", "1", "--quiet", "--out", str(out)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    lines = (out / "results.jsonl").read_text().splitlines()
+    assert len(lines) == 2 * 2 * 2
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["tasks"]["fake_line"]["oracle"]["test1"]["success_rate"] == 1.0
+    assert (out / "report.md").exists() and (out / "plots" / "success.png").exists()
+    assert "fake_line  oracle   success test1 1.00 (2/2)" in printed
+    assert main(argv) == 0  # resume: nothing left to do, nothing appended
+    assert len((out / "results.jsonl").read_text().splitlines()) == 8
+
+
+def test_console_script_error_is_one_line_without_traceback():
+    proc = subprocess.run([sys.executable, "-m", "scenarios.cli", "run", "nosuchtask"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [proc.stderr.strip()]
+    assert proc.stderr.startswith("tpinfer-sim: error: unknown task 'nosuchtask'")

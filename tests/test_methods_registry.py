@@ -1,0 +1,140 @@
+"""The method registry: built-in names, module:Class user methods, output normalisation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_protocol import FakeTask
+
+from scenarios import methods
+from scenarios.methods import (
+    MethodImportError,
+    MethodOutputError,
+    UnknownMethodError,
+    as_prediction,
+    check_method,
+    make_method,
+)
+from tpinfer import Prediction, TPInferError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def demos():
+    return FakeTask().generate(1, np.random.default_rng(0))
+
+
+class ArrayOnly:
+    def fit(self, demos):
+        self.mean_ = np.mean([d.robot for d in demos], axis=0)
+        return self
+
+    def predict(self, human):
+        return self.mean_
+
+
+class WantsFrames:
+    seen = None
+
+    def fit(self, demos):
+        return self
+
+    def predict(self, human, known_frames=None):
+        WantsFrames.seen = known_frames
+        return Prediction(np.zeros((len(human), 3)) + 0.5, np.zeros((len(human), 3, 3)))
+
+
+class NoPredict:
+    def fit(self, demos):
+        return self
+
+
+class ReturnsNaN:
+    def fit(self, demos):
+        return self
+
+    def predict(self, human):
+        out = np.zeros((len(human), 3))
+        out[3, 1] = np.nan
+        return out
+
+
+def test_builtin_names_resolve():
+    for name in methods.BUILTIN_METHODS:
+        if name == "dmp":
+            try:
+                check_method(name)
+            except MethodImportError:
+                continue  # the DMP-IP is not installed yet in this tree
+        assert check_method(name) == name
+
+
+def test_unknown_and_broken_user_methods_raise_typed_errors():
+    with pytest.raises(UnknownMethodError, match="choose one of"):
+        check_method("promps")
+    with pytest.raises(MethodImportError, match="cannot import module"):
+        check_method("no_such_module_xyz:Thing")
+    with pytest.raises(MethodImportError, match="no attribute"):
+        check_method("test_methods_registry:Missing")
+    with pytest.raises(MethodImportError, match="lacks predict"):
+        check_method("test_methods_registry:NoPredict")
+    with pytest.raises(MethodImportError, match="does not exist"):
+        check_method("nowhere/mine.py:Thing")
+    for exc in (UnknownMethodError, MethodImportError, MethodOutputError):
+        assert issubclass(exc, TPInferError)
+
+
+def test_oracle_returns_the_test_demonstration(demos):
+    m = make_method("oracle").fit(demos[1:])
+    p = m.predict(demos[0], {})
+    assert np.array_equal(p.robot, demos[0].robot) and np.array_equal(p.gripper, demos[0].gripper)
+
+
+def test_array_output_gets_the_training_mean_gripper(demos):
+    m = make_method("test_methods_registry:ArrayOnly").fit(demos)
+    p = m.predict(demos[0], {})
+    assert isinstance(p, Prediction) and p.robot.shape == (200, 3)
+    assert np.array_equal(p.gripper, (np.mean([d.gripper for d in demos], axis=0) >= 0.5).astype(float))
+
+
+def test_known_frames_are_passed_only_when_accepted(demos):
+    known = {"human": demos[0].frames["human"], "robot": demos[0].frames["robot"]}
+    m = make_method("test_methods_registry:WantsFrames").fit(demos)
+    m.predict(demos[0], known)
+    assert set(WantsFrames.seen) == {"human", "robot"}
+    make_method("test_methods_registry:ArrayOnly").fit(demos).predict(demos[0], known)  # no TypeError
+
+
+def test_non_finite_or_misshaped_output_is_a_method_output_error(demos):
+    m = make_method("test_methods_registry:ReturnsNaN").fit(demos)
+    with pytest.raises(MethodOutputError, match="NaN"):
+        m.predict(demos[0], {})
+    with pytest.raises(MethodOutputError, match=r"\(T, D\)"):
+        as_prediction(np.zeros(5), demos, 200)
+    with pytest.raises(MethodOutputError, match="Prediction"):
+        as_prediction("robot", demos, 200)
+
+
+def test_other_lengths_are_resampled(demos):
+    p = as_prediction(np.linspace([0, 0, 0], [1, 1, 1], 50), demos, 200)
+    assert p.robot.shape == (200, 3) and p.robot[-1] == pytest.approx([1, 1, 1])
+
+
+def test_tp_gets_the_task_frames(demos):
+    m = make_method("tp", FakeTask())
+    assert tuple(m.model.human_frames) == FakeTask.human_frames
+    p = m.fit(demos).predict(demos[0], {"human": demos[0].frames["human"], "robot": demos[0].frames["robot"]})
+    assert p.robot.shape == (200, 3) and "object" in p.frames
+
+
+def test_example_method_by_file_and_by_module(demos, monkeypatch):
+    by_file = make_method(str(ROOT / "examples" / "my_method.py") + ":NearestDemo").fit(demos)
+    p = by_file.predict(demos[2], {})
+    assert np.allclose(p.robot, demos[2].robot)  # Test 1: the nearest demonstration is itself
+    monkeypatch.chdir(ROOT)
+    by_mod = make_method("examples.my_method:NearestDemo").fit(demos[:2] + demos[3:])
+    q = by_mod.predict(demos[2], {})
+    assert q.robot.shape == (200, 3) and not np.allclose(q.robot, demos[2].robot)

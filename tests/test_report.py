@@ -1,0 +1,69 @@
+"""Reports: summary statistics, orderings against the thesis, plots and report.md."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from test_protocol import fake_physics  # noqa: F401  (fixture)
+
+from scenarios import report
+from scenarios.sweep import plan_sweep, run_sweep
+
+
+def _r(task, method, proto, pos, demo, err, rmse, success, failure=None):
+    return {"task": task, "method": method, "protocol": proto, "position": pos, "demo": demo, "seed": 0,
+            "task_error_m": err, "rmse_m": rmse, "jerk": 10.0, "success": success, "failure": failure,
+            "predicates": {"on_top": success}}
+
+
+def test_summary_statistics_per_group_and_position():
+    rs = [_r("cuppile", "tp", "test1", 1, 1, 0.01, 0.05, True),
+          _r("cuppile", "tp", "test1", 1, 2, 0.03, 0.07, False),
+          _r("cuppile", "tp", "test1", 2, 1, 0.02, 0.06, True),
+          _r("cuppile", "tp", "test1", 2, 2, None, None, False, failure="method fit failed: ValueError: x")]
+    s = report.summarize(rs)
+    st = s["tasks"]["cuppile"]["tp"]["test1"]
+    assert s["episodes"] == 4 and st["n"] == 4 and st["n_success"] == 2 and st["success_rate"] == 0.5
+    assert st["task_error_m"]["n"] == 3
+    assert st["task_error_m"]["mean"] == pytest.approx(0.02)
+    assert st["task_error_m"]["std"] == pytest.approx(np.std([0.01, 0.03, 0.02], ddof=1))
+    assert st["failures"] == {"method fit failed": 1, "predicate false: on_top": 1}
+    assert st["positions"]["1"]["success_rate"] == 0.5 and st["positions"]["2"]["task_error_m"]["n"] == 1
+
+
+def test_orderings_agree_and_differ():
+    rs = [_r("cuppile", "tp", "test1", 1, 1, 0.02, 0.06, True),  # thesis: ProMP lower on cuppile
+          _r("cuppile", "promp", "test1", 1, 1, 0.01, 0.08, True),
+          _r("drink", "tp", "test2", 1, 1, 0.01, 0.03, True),  # thesis: TP lower on drink
+          _r("drink", "promp", "test2", 1, 1, 0.20, 0.10, False)]
+    rows = {(r["task"], r["metric"], r["protocol"]): r for r in report.orderings(report.summarize(rs))}
+    assert rows[("cuppile", "task_error_m", "test1")]["agrees"] is True
+    assert rows[("cuppile", "rmse_m", "test1")]["agrees"] is False
+    assert rows[("drink", "task_error_m", "test2")]["agrees"] is True
+    assert rows[("tower", "rmse_m", "test1")]["agrees"] is None
+    text = report.ordering_sentence(rows[("cuppile", "rmse_m", "test1")])
+    assert "differs from the thesis" in text and "TP-inference lower" in text
+
+
+def test_report_of_a_fake_sweep(tmp_path, fake_physics):  # noqa: F811
+    specs = plan_sweep(["fake_line"], ["tp", "promp"], ["test1", "test2"], positions=[1], demos=[1, 2], seed=0)
+    results = run_sweep(specs, tmp_path, workers=1, progress=False)
+    paths = report.write_report(results, tmp_path, seed=0, command="tpinfer-sim eval --tasks fake_line")
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for (method, proto) in [("tp", "test1"), ("tp", "test2"), ("promp", "test1"), ("promp", "test2")]:
+        st = summary["tasks"]["fake_line"][method][proto]
+        mine = [r for r in results if r["method"] == method and r["protocol"] == proto]
+        assert st["n"] == len(mine) == 2
+        assert st["success_rate"] == pytest.approx(np.mean([r["success"] for r in mine]))
+        assert st["rmse_m"]["mean"] == pytest.approx(np.mean([r["rmse_m"] for r in mine]))
+    for name in ("box_fake_line_task_error_m.png", "box_fake_line_rmse_m.png", "model_fake_line.png",
+                 "jerk_fake_line.png", "success.png"):
+        png = tmp_path / "plots" / name
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    md = paths["report"].read_text()
+    assert "| cuppile | end-position error | 0.0156 | n/a |" in md
+    assert "tpinfer-sim eval --tasks fake_line" in md
+    assert "](plots/model_fake_line.png)" in md
+    assert "| fake_line | tp |" in md
