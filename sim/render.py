@@ -2,11 +2,13 @@
 
 Headless by default: importing this module sets ``MUJOCO_GL=egl`` when the
 user has not set ``MUJOCO_GL`` (``osmesa`` when no EGL library is found but
-OSMesa is), *before* it imports MuJoCo. MuJoCo picks its GL backend once, when
-``mujoco`` is first imported, so this only takes effect if nothing imported
-``mujoco`` earlier; ``import sim`` sets the same default for that reason. The
-backend cannot change inside a running process: when no context can be made,
-:class:`RenderError` says which ``MUJOCO_GL`` to set.
+OSMesa is), *before* it imports MuJoCo. MuJoCo picks its GL backend when
+``mujoco`` is first imported; if that happened earlier with ``MUJOCO_GL``
+unset (GLFW, which needs a display), this module points MuJoCo's off-screen
+context at the headless backend instead, as long as PyOpenGL is not yet bound
+to another platform. Once a backend is bound it cannot change inside the
+process: when no context can be made, :class:`RenderError` says which
+``MUJOCO_GL`` to set.
 
 Presets (DESIGN.md measured software rendering at 640x480: about 55 ms a
 frame without shadows, 300 ms with them):
@@ -41,9 +43,13 @@ def _default_gl() -> str | None:
     return None
 
 
-if "MUJOCO_GL" not in os.environ and (_gl := _default_gl()) is not None:
+#: The user's own MUJOCO_GL choice (None: unset when this module was first imported).
+_USER_GL = os.environ.get("MUJOCO_GL")
+if _USER_GL is None and (_gl := _default_gl()) is not None:
     os.environ["MUJOCO_GL"] = _gl
 
+import importlib  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Callable, Mapping  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -54,6 +60,37 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from sim.errors import SimError  # noqa: E402
+
+
+def _switch_to_headless() -> str | None:
+    """Make MuJoCo's off-screen renderer use the headless default when it was imported too early.
+
+    When ``mujoco`` was imported before this module with ``MUJOCO_GL`` unset,
+    MuJoCo bound its GL backend to GLFW, which needs a display. If the user
+    chose no backend and PyOpenGL is not bound to another platform yet, point
+    MuJoCo's ``GLContext`` at the default headless backend (EGL or OSMesa).
+    Returns the backend switched to, or None when nothing changed.
+    """
+    want = os.environ.get("MUJOCO_GL")
+    if _USER_GL is not None or want not in ("egl", "osmesa"):
+        return None
+    try:
+        from mujoco.rendering.classic import gl_context
+    except ImportError:  # another MuJoCo layout: leave it alone
+        return None
+    current = getattr(getattr(gl_context, "GLContext", None), "__module__", "")
+    if current.startswith(f"mujoco.{want}"):
+        return None
+    if "OpenGL" in sys.modules and os.environ.get("PYOPENGL_PLATFORM", want) != want:
+        return None  # PyOpenGL already bound to another platform: cannot switch in this process
+    try:
+        gl_context.GLContext = importlib.import_module(f"mujoco.{want}").GLContext
+    except Exception:  # missing library: the renderer will report it
+        return None
+    return want
+
+
+_switch_to_headless()
 
 
 class RenderError(SimError):

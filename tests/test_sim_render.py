@@ -48,7 +48,24 @@ def _record(model, data, path, n, **kw):
 def test_gl_backend_is_headless():
     import os
 
+    from mujoco.rendering.classic import gl_context
+
     assert os.environ.get("MUJOCO_GL") in ("egl", "osmesa")
+    assert gl_context.GLContext.__module__.split(".")[1] in ("egl", "osmesa")
+
+
+def test_renders_headless_even_when_mujoco_was_imported_first():
+    import os
+    import subprocess
+    import sys
+
+    code = ("import mujoco; from sim import render; "
+            "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=\"0.1\"/></worldbody></mujoco>'); "
+            "print(render.render_fps(m, mujoco.MjData(m), 64, 48, n=1) > 0)")
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY")}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == "True"
 
 
 def test_mp4_decodes_with_frame_count_size_and_motion(sim, tmp_path):
