@@ -1,7 +1,11 @@
 """TP-inference (thesis ch. 3): inference by weighted Procrustes (§3.3), retrieval by product (§3.4)."""
 
+import functools
+
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from tpinfer import (
@@ -300,3 +304,22 @@ def test_mean_trajectory_is_the_training_mean():
     assert p.frames == {}
     with pytest.raises(NotFittedError):
         MeanTrajectory().predict(demos[0].human)
+
+
+@functools.cache
+def _equivariance_model(D):
+    demos = noisy_demos(np.random.default_rng(140 + D), D)
+    return TPInference().fit(demos[:-1]), demos[-1]
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), D=st.sampled_from([2, 3]))
+def test_property_inference_is_equivariant(seed, D):
+    """Moving the new human movement rigidly by G moves every inferred frame by G: F -> G ∘ F."""
+    m, test = _equivariance_model(D)
+    rng = np.random.default_rng(seed)
+    G = Frame(rotation(rng, D), rng.normal(size=D))
+    base = m.infer_frames(test.human)
+    moved = m.infer_frames(G.apply(test.human))
+    for name in ("human", "object"):
+        assert moved[name].allclose(G.compose(base[name]), atol=1e-9)
