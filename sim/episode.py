@@ -1,0 +1,488 @@
+"""The episode runner: build a scene, replay the human, track the robot plan, settle, score.
+
+One :class:`Episode` owns a compiled model and its data. Physics steps at
+``timestep`` (2 ms); the controller (human replay, mink IK, gripper) runs at
+``control_hz`` (100 Hz) and the object poses are recorded at ``record_hz``.
+Physical failures (a target out of reach, IK that cannot follow, diverging
+physics) set :attr:`Episode.failure` and stop further stepping; they are
+results, never exceptions. Bad input raises :class:`sim.errors.SimError`.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+
+import mink
+import mujoco
+import numpy as np
+
+from sim import scene as _scene
+from sim.errors import SimError
+from sim.human import HumanPlayer
+from sim.robot import ArmIK, face_base_yaw, top_down_rotation, unreachable
+from sim.types import EpisodeResult, HumanReplay, RobotPlan, SceneSpec
+
+#: IK error (IK model's site vs. target) above which the IK counts as not following, in [m].
+IK_ERROR_BOUND = 0.02
+#: Physical tracking error (simulated site vs. target) that ends an episode, in [m].
+TRACKING_ERROR_BOUND = 0.06
+#: How long either error may stay above its bound before the episode fails, in [s].
+ERROR_GRACE_S = 0.5
+#: Speed of the approach from the current pinch pose to a plan's first point, in [m/s].
+APPROACH_SPEED = 0.2
+#: Distance from the plan's first point below which no approach move is inserted, in [m].
+APPROACH_TOLERANCE = 0.005
+#: Largest distance from the pinch site to an object's centre for it to count as held, in [m].
+HOLD_RADIUS = 0.06
+#: Low-pass factor per control step of the in-hand offset estimate (compensate_in_hand).
+COMPENSATION_ALPHA = 0.05
+#: MuJoCo warnings that mean the physics diverged.
+_DIVERGENCE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+)
+
+
+@dataclass
+class ObjectTrack:
+    """Recorded poses of one free object: ``times`` (K,) [s], ``pos`` (K, 3) [m], ``quat`` (K, 4) (w, x, y, z)."""
+
+    times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    pos: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    quat: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+
+
+class Episode:
+    """A scene with its physics, a human replay, a robot controller and recorders.
+
+    Args:
+        scene: the setup to build (:func:`sim.scene.build_scene`).
+        timestep: physics step, in [s].
+        control_hz: controller rate (replay, IK, gripper), in [Hz]; must divide ``1 / timestep``.
+        record_hz: rate of :attr:`history`, :attr:`tool_trace` and the executed trajectory, in [Hz].
+
+    Attributes:
+        model, data: the MuJoCo model and data (data starts at the ``home`` keyframe).
+        scene: the spec it was built from.
+        tool_trace: (K, 3) tool-tip (pinch site when no tool) positions during plans, in [m].
+        tool_contact: (K,) whether the tool tip touched the paper at those samples.
+        failure: None, or the short reason the episode stopped.
+        warnings: MuJoCo warnings raised so far (sum over ``data.warning``).
+    """
+
+    def __init__(self, scene: SceneSpec, *, timestep: float = 0.002, control_hz: float = 100, record_hz: float = 50):
+        t0 = _time.perf_counter()
+        if not (timestep > 0 and control_hz > 0 and record_hz > 0):
+            raise SimError("timestep, control_hz and record_hz must be positive")
+        n_sub = round(1.0 / (control_hz * timestep))
+        if n_sub < 1 or abs(n_sub * timestep * control_hz - 1.0) > 1e-6:
+            raise SimError(f"control period 1/{control_hz} s must be a whole number of {timestep} s physics steps")
+        rec = round(control_hz / record_hz)
+        if rec < 1 or abs(rec * record_hz - control_hz) > 1e-6:
+            raise SimError(f"record_hz {record_hz} must divide control_hz {control_hz}")
+        self.scene = scene
+        self.model = _scene.build_scene(scene)
+        self.model.opt.timestep = timestep
+        self.data = mujoco.MjData(self.model)
+        mujoco.mj_resetDataKeyframe(self.model, self.data, 0)
+        mujoco.mj_forward(self.model, self.data)
+        self.control_dt = n_sub * timestep
+        self._n_sub = n_sub
+        self._record_every = rec
+        self._k = 0  # control steps taken
+        self.physics_steps = 0
+        self.failure: str | None = None
+        self.info: dict = {}
+        self._wall = 0.0
+
+        m = self.model
+        self.pinch_site_id = m.site(_scene.PINCH_SITE).id
+        self.tool_site_id = m.site(_scene.TOOL_SITE).id if scene.tool == "pen" else -1
+        self.tool_tip_geom = m.geom(_scene.TOOL_TIP_GEOM).id if scene.tool == "pen" else -1
+        self.table_geom_id = m.geom("table/top").id
+        robot_bodies = {i for i in range(m.nbody) if m.body(i).name.startswith(_scene.ROBOT_PREFIX)}
+        self.robot_geom_ids = frozenset(int(g) for g in range(m.ngeom) if int(m.geom_bodyid[g]) in robot_bodies)
+        self.finger_geom_ids = frozenset(
+            g for g in self.robot_geom_ids if m.body(int(m.geom_bodyid[g])).name.split("/")[-1].startswith("b_finger")
+        )
+        self.paper_geom_ids = frozenset(g for o in scene.objects if o.kind == "paper" for g in self.geom_ids(o.name))
+        self._arm_qadr = np.array([m.joint(n).qposadr[0] for n in _scene.ARM_JOINTS])
+        self._arm_act = np.array(
+            [m.actuator(f"{_scene.ROBOT_PREFIX}servo_{n.split('/')[-1]}").id for n in _scene.ARM_JOINTS]
+        )
+        self._kv_over_kp = -m.actuator_biasprm[self._arm_act, 2] / m.actuator_gainprm[self._arm_act, 0]
+        self._finger_act = np.array([m.actuator(n).id for n in _scene.FINGER_JOINTS])
+        self._free = [(o.name, m.joint(o.name).qposadr[0]) for o in scene.objects if not o.fixed]
+        self._centre_site = {o.name: m.site(f"{o.name}/center").id for o in scene.objects if o.kind != "pen"}
+
+        self._history: dict[str, ObjectTrack] = {name: ObjectTrack() for name, _ in self._free}
+        self._history_len = -1
+        self._hist_t: list[float] = []
+        self._hist_pose: list[np.ndarray] = []
+        self._trace: list[np.ndarray] = []
+        self._trace_contact: list[bool] = []
+        self._ee: list[np.ndarray] = []
+        self._ee_t: list[float] = []
+        self._observers: list[tuple[Callable[[Episode], None], float, list[float]]] = []
+        self._ik: dict[str, ArmIK] = {}
+        self._record()
+        self._wall += _time.perf_counter() - t0
+
+    # ------------------------------------------------------------------ lookups
+    @property
+    def time(self) -> float:
+        """Simulated seconds since the start, in [s]."""
+        return float(self.data.time)
+
+    @property
+    def warnings(self) -> int:
+        """Number of MuJoCo warnings raised so far."""
+        return int(sum(int(w.number) for w in self.data.warning))
+
+    def body_id(self, name: str) -> int:
+        """Body id of an object (its own name), ``"table"``, ``"human_hand"`` or a full robot body name."""
+        try:
+            return int(self.model.body(name).id)
+        except KeyError:
+            raise SimError(f"no body {name!r} in the scene") from None
+
+    def geom_ids(self, body_name: str) -> frozenset[int]:
+        """Ids of the geoms of a body (for an object: its collision and visual geoms)."""
+        b = self.body_id(body_name)
+        return frozenset(int(g) for g in np.flatnonzero(self.model.geom_bodyid == b))
+
+    def site_pos(self, name: str) -> np.ndarray:
+        """World position of a site (e.g. ``"cup_h/rim"``), in [m] (a copy)."""
+        return self.data.site(name).xpos.copy()
+
+    @property
+    def pinch_pos(self) -> np.ndarray:
+        """World position of the Jaco's pinch site, in [m] (a copy)."""
+        return self.data.site_xpos[self.pinch_site_id].copy()
+
+    # ------------------------------------------------------------------ observers and stepping
+    def add_observer(self, fn: Callable[[Episode], None], hz: float) -> None:
+        """Call ``fn(episode)`` every ``1 / hz`` simulated seconds (at the control step reaching it), and now."""
+        if not hz > 0:
+            raise SimError(f"observer rate must be positive, got {hz}")
+        self._observers.append((fn, 1.0 / hz, [self.time]))
+        fn(self)
+
+    def _record(self) -> None:
+        self._hist_t.append(self.time)
+        q = self.data.qpos
+        self._hist_pose.append(np.array([q[a : a + 7] for _, a in self._free]).reshape(-1, 7))
+
+    def _advance(self) -> bool:
+        """One control period of physics; False (and :attr:`failure` set) when the physics diverged."""
+        mujoco.mj_step(self.model, self.data, nstep=self._n_sub)
+        self.physics_steps += self._n_sub
+        self._k += 1
+        d = self.data
+        if any(d.warning[w].number for w in _DIVERGENCE_WARNINGS) or not np.isfinite(d.qpos).all():
+            self.failure = f"physics diverged at t={self.time:.2f}s"
+            return False
+        if self._k % self._record_every == 0:
+            self._record()
+        t = self.time
+        for fn, period, nxt in self._observers:
+            if t + 1e-9 >= nxt[0] + period:
+                nxt[0] += period * math.floor((t + 1e-9 - nxt[0]) / period)
+                fn(self)
+        return True
+
+    def settle(self, seconds: float) -> None:
+        """Step ``seconds`` [s] of physics with the robot holding its current servo and finger commands."""
+        if not (math.isfinite(seconds) and seconds >= 0):
+            raise SimError(f"settle time must be finite and >= 0 s, got {seconds}")
+        t0 = _time.perf_counter()
+        for _ in range(round(seconds / self.control_dt)):
+            if self.failure is not None or not self._advance():
+                break
+        self._wall += _time.perf_counter() - t0
+
+    # ------------------------------------------------------------------ human
+    def replay_human(self, human: HumanReplay) -> None:
+        """Replay a human movement: the mocap hand follows ``human.points`` over ``human.times``.
+
+        Each carry welds its object's reference point to the hand from
+        ``t_grasp`` to ``t_release``; the robot holds its posture meanwhile.
+        """
+        t0 = _time.perf_counter()
+        player = HumanPlayer(self.model, self.data, self.scene, human)
+        player.apply(0.0)
+        n = math.ceil(player.duration / self.control_dt - 1e-9)
+        for k in range(1, n + 1):
+            if self.failure is not None:
+                break
+            player.apply(min(k * self.control_dt, player.duration))
+            if not self._advance():
+                break
+        self._wall += _time.perf_counter() - t0
+
+    # ------------------------------------------------------------------ robot
+    def _arm_ik(self, site: str) -> ArmIK:
+        """The IK of ``site``, its configuration set to the arm's current servo targets."""
+        ik = self._ik.get(site)
+        if ik is None:
+            ik = ArmIK(self.scene, site, self.data.ctrl[self._arm_act].copy(), self.control_dt)
+            self._ik[site] = ik
+        else:
+            q = ik.configuration.q.copy()
+            q[ik._arm_qadr] = self.data.ctrl[self._arm_act]
+            ik.configuration.update(q)
+        return ik
+
+    def execute(self, plan: RobotPlan) -> None:
+        """Track a robot plan with mink IK and run its gripper schedule.
+
+        The tracked site gets ``plan.points`` (interpolated at the control rate;
+        plus ``held_offset`` for ``site="held"``) with a top-down orientation
+        whose yaw follows ``plan.yaw``. When the first target is more than
+        5 mm from the site, a straight approach move at 0.2 m/s comes first.
+        """
+        t0 = _time.perf_counter()
+        times, points, gripper = validate_plan(plan, self.scene)
+        if self.failure is not None:
+            return
+        site_name = {"tool": _scene.TOOL_SITE, "pinch": _scene.PINCH_SITE, "held": _scene.GRASP_SITE}[plan.site]
+        site_id = self.model.site(site_name).id
+        offset = np.asarray(plan.held_offset, dtype=float) if plan.site == "held" else np.zeros(3)
+        n = math.ceil(times[-1] / self.control_dt - 1e-9)
+        tk = np.minimum(np.arange(n + 1) * self.control_dt, times[-1])
+        pts = np.stack([np.interp(tk, times, points[:, j]) for j in range(3)], axis=1)
+        closed = np.interp(tk, times, gripper) >= 0.5
+        targets = pts + offset
+        why = unreachable(self.scene, targets, tk)
+        if why is not None:
+            self.failure = why
+            self._wall += _time.perf_counter() - t0
+            return
+        base = np.asarray(self.scene.robot_base, dtype=float)
+        yaws = face_base_yaw(base, targets) if plan.yaw == "face_base" else np.full(len(tk), float(plan.yaw))
+        rots = [top_down_rotation(y) for y in yaws]
+
+        ik = self._arm_ik(site_name)
+        d = self.data
+        # approach: from the current site position to the first target in a straight line
+        start = ik.site_pos().copy()
+        dist = float(np.linalg.norm(targets[0] - start))
+        n_app = 0
+        if dist > APPROACH_TOLERANCE:
+            n_app = max(30, math.ceil(dist / APPROACH_SPEED / self.control_dt))
+            s = np.arange(1, n_app + 1) / n_app
+            s = s * s * (3 - 2 * s)
+            app = start[None] + s[:, None] * (targets[0] - start)[None]
+            targets = np.concatenate([app, targets])
+            rots = [rots[0]] * n_app + rots
+            closed = np.concatenate([np.full(n_app, closed[0]), closed])
+        self.info["approach_s"] = n_app * self.control_dt
+        t_plan0 = self.time + n_app * self.control_dt
+
+        ik_err_max = 0.0
+        track_err = []
+        over_ik = over_track = 0
+        grace = round(ERROR_GRACE_S / self.control_dt)
+        comp = np.zeros(3)
+        held: int | None = None
+        was_closed = bool(d.ctrl[self._finger_act[0]] > 0)
+        for k in range(len(targets)):
+            target = targets[k]
+            if plan.compensate_in_hand and held is not None:
+                # declared option: shift the pinch target by the held object's measured offset in the hand
+                c = d.site_xpos[self._centre_site[self._free[held][0]]]
+                meas = d.site_xpos[site_id] - c - offset
+                comp += COMPENSATION_ALPHA * (meas - comp)
+                target = target + comp
+            try:
+                q_target = ik.step(target, rots[k])
+            except mink.NoSolutionFound:
+                self.failure = f"ik failure at t={self.time:.2f}s: no QP solution"
+                break
+            # position servo with velocity feed-forward: kp (q* + kv/kp v* - q) - kv qdot = kp (q* - q) + kv (v* - qdot)
+            d.ctrl[self._arm_act] = q_target + self._kv_over_kp * ik.qdot_arm
+            d.ctrl[self._finger_act] = _scene.FINGER_CLOSE if closed[k] else _scene.FINGER_OPEN
+            if closed[k] and not was_closed:
+                held = self._nearest_object(d.site_xpos[self.pinch_site_id])
+                self.info.setdefault("held_objects", []).append(None if held is None else self._free[held][0])
+            elif not closed[k]:
+                held = None
+                comp[:] = 0.0
+            was_closed = bool(closed[k])
+            if not self._advance():
+                break
+            e_ik = float(np.linalg.norm(ik.site_pos() - target))
+            ik_err_max = max(ik_err_max, e_ik)
+            site_now = d.site_xpos[site_id]
+            e_tr = float(np.linalg.norm(site_now - target))
+            track_err.append(e_tr)
+            over_ik = over_ik + 1 if e_ik > IK_ERROR_BOUND else 0
+            over_track = over_track + 1 if e_tr > TRACKING_ERROR_BOUND else 0
+            if over_ik > grace:
+                self.failure = f"ik failure at t={self.time:.2f}s: IK error {100 * e_ik:.1f} cm"
+                break
+            if over_track > grace:
+                self.failure = f"tracking error {100 * e_tr:.1f} cm at t={self.time:.2f}s"
+                break
+            if k >= n_app and (k - n_app) % self._record_every == 0:
+                self._ee.append(site_now - offset)
+                self._ee_t.append(self.time - t_plan0)
+                self._trace.append(site_now.copy())
+                self._trace_contact.append(self._tool_touching())
+        if track_err:
+            e = np.asarray(track_err[n_app:] if len(track_err) > n_app else track_err)
+            self.info["tracking_error_max_m"] = float(e.max())
+            self.info["tracking_error_rms_m"] = float(np.sqrt(np.mean(e**2)))
+        self.info["ik_error_max_m"] = ik_err_max
+        self._wall += _time.perf_counter() - t0
+
+    def _nearest_object(self, p: np.ndarray) -> int | None:
+        """Index (in the free-object list) of the object whose centre is nearest ``p`` within HOLD_RADIUS."""
+        best, best_d = None, HOLD_RADIUS
+        for i, (name, _) in enumerate(self._free):
+            sid = self._centre_site.get(name)
+            if sid is None:
+                continue
+            dist = float(np.linalg.norm(self.data.site_xpos[sid] - p))
+            if dist < best_d:
+                best, best_d = i, dist
+        return best
+
+    def _tool_touching(self) -> bool:
+        """Whether the mounted tool's tip touches (within its 2 mm margin) a paper sheet."""
+        if self.tool_tip_geom < 0 or not self.paper_geom_ids:
+            return False
+        d = self.data
+        tip = self.tool_tip_geom
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if (c.geom1 == tip and c.geom2 in self.paper_geom_ids) or (
+                c.geom2 == tip and c.geom1 in self.paper_geom_ids
+            ):
+                return True
+        return False
+
+    # ------------------------------------------------------------------ results
+    @property
+    def history(self) -> dict[str, ObjectTrack]:
+        """``{object name: ObjectTrack}`` of every free object, recorded at ``record_hz`` (start included)."""
+        if self._history_len != len(self._hist_t):
+            t = np.asarray(self._hist_t)
+            poses = np.stack(self._hist_pose)
+            for i, (name, _) in enumerate(self._free):
+                tr = self._history[name]
+                tr.times, tr.pos, tr.quat = t, poses[:, i, :3], poses[:, i, 3:]
+            self._history_len = len(self._hist_t)
+        return self._history
+
+    @property
+    def tool_trace(self) -> np.ndarray:
+        """(K, 3) tool-tip (or pinch) positions during plans, at ``record_hz``, in [m]."""
+        return np.asarray(self._trace).reshape(-1, 3)
+
+    @property
+    def tool_contact(self) -> np.ndarray:
+        """(K,) bool: the tool tip touched the paper at the :attr:`tool_trace` samples."""
+        return np.asarray(self._trace_contact, dtype=bool)
+
+    @property
+    def ee_trajectory(self) -> np.ndarray:
+        """(K, 3) executed tracked-point positions during plans (pinch - held_offset for "held"), in [m]."""
+        return np.asarray(self._ee).reshape(-1, 3)
+
+    @property
+    def ee_times(self) -> np.ndarray:
+        """(K,) times of :attr:`ee_trajectory` from the plan's start (after any approach), in [s]."""
+        return np.asarray(self._ee_t)
+
+    def object_pose(self, name: str) -> np.ndarray:
+        """(7,) world pose ``[x y z qw qx qy qz]`` of an object now."""
+        b = self.body_id(name)
+        return np.concatenate([self.data.xpos[b], self.data.xquat[b]])
+
+    def result(self, predicates: Mapping[str, Callable[[Episode], bool]] | None = None) -> EpisodeResult:
+        """Score the episode: evaluate every predicate on it and collect poses, trajectories and counters."""
+        preds = {name: bool(fn(self)) for name, fn in (predicates or {}).items()}
+        return EpisodeResult(
+            predicates=preds,
+            success=self.failure is None and all(preds.values()),
+            failure=self.failure,
+            object_poses={o.name: self.object_pose(o.name) for o in self.scene.objects},
+            ee_trajectory=self.ee_trajectory,
+            ee_times=self.ee_times,
+            sim_time_s=self.time,
+            wall_time_s=self._wall,
+            physics_steps=self.physics_steps,
+            warnings=self.warnings,
+            info=dict(self.info),
+        )
+
+
+def validate_plan(plan: RobotPlan, scene: SceneSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Check a plan and return its ``times``, ``points``, ``gripper`` as float arrays.
+
+    Raises:
+        SimError: wrong shapes, NaN/inf, non-increasing times, unknown site or yaw, a tool plan without a tool.
+    """
+    t = np.asarray(plan.times, dtype=float)
+    p = np.asarray(plan.points, dtype=float)
+    g = np.asarray(plan.gripper, dtype=float)
+    if t.ndim != 1 or t.size < 2:
+        raise SimError(f"RobotPlan.times must be a 1-D array of >= 2 times in [s], got shape {t.shape}")
+    if p.shape != (t.size, 3):
+        raise SimError(f"RobotPlan.points must have shape ({t.size}, 3) to match times, got {p.shape}")
+    if g.shape != t.shape:
+        raise SimError(f"RobotPlan.gripper must have shape {t.shape} to match times, got {g.shape}")
+    if not (np.isfinite(t).all() and np.isfinite(p).all() and np.isfinite(g).all()):
+        raise SimError("RobotPlan.times, points and gripper must be finite (no NaN or inf)")
+    if t[0] < 0 or np.any(np.diff(t) <= 0):
+        raise SimError("RobotPlan.times must start at >= 0 and increase strictly")
+    if plan.site not in ("held", "pinch", "tool"):
+        raise SimError(f"RobotPlan.site must be 'held', 'pinch' or 'tool', got {plan.site!r}")
+    if plan.site == "tool" and scene.tool is None:
+        raise SimError("RobotPlan.site='tool' needs a scene with a mounted tool (SceneSpec.tool='pen')")
+    off = np.asarray(plan.held_offset, dtype=float)
+    if off.shape != (3,) or not np.isfinite(off).all():
+        raise SimError(f"RobotPlan.held_offset must be 3 finite numbers in [m], got {plan.held_offset!r}")
+    if isinstance(plan.yaw, str):
+        if plan.yaw != "face_base":
+            raise SimError(f"RobotPlan.yaw must be 'face_base' or an angle in [rad], got {plan.yaw!r}")
+    elif not math.isfinite(float(plan.yaw)):
+        raise SimError(f"RobotPlan.yaw must be finite, got {plan.yaw!r}")
+    return t, p, g
+
+
+def run_episode(
+    scene: SceneSpec,
+    human: HumanReplay | None = None,
+    plan: RobotPlan | None = None,
+    predicates: Mapping[str, Callable[[Episode], bool]] | None = None,
+    *,
+    settle_s: float = 1.0,
+    observers: Iterable[tuple[Callable[[Episode], None], float]] = (),
+) -> EpisodeResult:
+    """Build the scene, replay the human, execute the plan, settle ``settle_s`` [s] and score.
+
+    ``observers`` are ``(fn, hz)`` pairs passed to :meth:`Episode.add_observer`
+    (e.g. a video recorder). Physical failures come back in
+    ``EpisodeResult.failure``; bad input raises :class:`sim.errors.SimError`.
+    """
+    t0 = _time.perf_counter()
+    ep = Episode(scene)
+    for fn, hz in observers:
+        ep.add_observer(fn, hz)
+    if human is not None:
+        ep.replay_human(human)
+    if plan is not None:
+        ep.execute(plan)
+    ep.settle(settle_s)
+    res = ep.result(predicates)
+    res.wall_time_s = _time.perf_counter() - t0
+    return res
+
+
+__all__ = ["Episode", "ObjectTrack", "run_episode", "validate_plan"]

@@ -1,0 +1,125 @@
+"""Kinematic replay of the human: a mocap hand and a weld to the carried object.
+
+The human is replayed, not simulated: the mocap body ``human_hand`` follows the
+recorded point over its real duration; between a carry's grasp and release
+times an equality weld (one per free object, inactive in the model) holds the
+object's reference point (its centre, the spout for a bottle) at the hand
+point, keeping the object's orientation at grasp (tilted by ``HumanReplay.tilt``
+for pouring). After release the object settles under physics.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from sim.errors import SimError
+from sim.scene import HUMAN_HAND, weld_name
+from sim.types import HumanReplay, SceneSpec
+
+
+def reference_site(kind: str) -> str:
+    """The site whose point follows the human hand when an object of ``kind`` is carried."""
+    return "spout" if kind == "bottle" else "center"
+
+
+def validate_replay(human: HumanReplay, scene: SceneSpec) -> None:
+    """Raise :class:`SimError` when a replay is malformed (shapes, NaN, order, unknown objects)."""
+    t = np.asarray(human.times, dtype=float)
+    p = np.asarray(human.points, dtype=float)
+    if t.ndim != 1 or t.size < 2:
+        raise SimError(f"HumanReplay.times must be a 1-D array of >= 2 times in [s], got shape {t.shape}")
+    if p.shape != (t.size, 3):
+        raise SimError(f"HumanReplay.points must have shape ({t.size}, 3) to match times, got {p.shape}")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(p))):
+        raise SimError("HumanReplay.times and points must be finite (no NaN or inf)")
+    if np.any(np.diff(t) <= 0) or t[0] < 0:
+        raise SimError("HumanReplay.times must start at >= 0 and increase strictly")
+    if human.tilt is not None:
+        tilt = np.asarray(human.tilt, dtype=float)
+        if tilt.shape != t.shape or not np.all(np.isfinite(tilt)):
+            raise SimError(f"HumanReplay.tilt must be finite with shape {t.shape}, got {tilt.shape}")
+        if human.pour_target is None:
+            raise SimError("HumanReplay.tilt needs a pour_target (the point the bottle pours towards)")
+    free = {o.name for o in scene.objects if not o.fixed}
+    for c in human.carries:
+        if c.obj not in free:
+            raise SimError(f"Carry.obj {c.obj!r} is not a free object of the scene; free objects: {sorted(free)}")
+        if not (math.isfinite(c.t_grasp) and math.isfinite(c.t_release) and c.t_grasp < c.t_release):
+            raise SimError(f"Carry of {c.obj!r}: need finite t_grasp < t_release, got {c.t_grasp}, {c.t_release}")
+
+
+class HumanPlayer:
+    """Drives the mocap hand and the carry welds of one replay, one control step at a time."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, scene: SceneSpec, human: HumanReplay) -> None:
+        validate_replay(human, scene)
+        self.model, self.data = model, data
+        self.times = np.asarray(human.times, dtype=float)
+        self.points = np.asarray(human.points, dtype=float)
+        self.tilt = None if human.tilt is None else np.asarray(human.tilt, dtype=float)
+        self.pour_target = None if human.pour_target is None else np.asarray(human.pour_target, dtype=float)
+        self.mocap = model.body_mocapid[model.body(HUMAN_HAND).id]
+        kinds = {o.name: o.kind for o in scene.objects}
+        self._events: list[tuple[float, int, int, int]] = []  # (time, 1 grasp / 0 release, eq id, site id)
+        for c in human.carries:
+            eq = model.equality(weld_name(c.obj)).id
+            site = model.site(f"{c.obj}/{reference_site(kinds[c.obj])}").id
+            self._events.append((c.t_grasp, 1, eq, site))
+            self._events.append((c.t_release, 0, eq, site))
+        self._events.sort(key=lambda e: (e[0], e[1]))
+        self._next = 0
+        self.duration = float(self.times[-1])
+
+    def hand_pose(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Mocap position [m] and quaternion at replay time ``t`` [s] (linear interpolation)."""
+        pos = np.array([np.interp(t, self.times, self.points[:, k]) for k in range(3)])
+        quat = np.array([1.0, 0.0, 0.0, 0.0])
+        if self.tilt is not None and self.pour_target is not None:
+            angle = float(np.interp(t, self.times, self.tilt))
+            d = self.pour_target[:2] - pos[:2]
+            n = float(np.hypot(d[0], d[1]))
+            if n > 1e-9:
+                axis = np.array([-d[1] / n, d[0] / n, 0.0])  # horizontal, perpendicular to the pour direction
+                mujoco.mju_axisAngle2Quat(quat, axis, angle)
+        return pos, quat
+
+    def apply(self, t: float) -> None:
+        """Set the hand pose for time ``t`` and fire the grasp/release events due by then."""
+        pos, quat = self.hand_pose(t)
+        d = self.data
+        d.mocap_pos[self.mocap] = pos
+        d.mocap_quat[self.mocap] = quat
+        while self._next < len(self._events) and self._events[self._next][0] <= t + 1e-12:
+            _, grasp, eq, site = self._events[self._next]
+            self._next += 1
+            if grasp:
+                self._attach(eq, site, pos, quat)
+            else:
+                d.eq_active[eq] = 0
+
+    def _attach(self, eq: int, site: int, hand_pos: np.ndarray, hand_quat: np.ndarray) -> None:
+        """Activate a weld that puts the object's reference site at the hand point, orientation as now."""
+        m, d = self.model, self.data
+        body = m.site_bodyid[site]
+        # object body pose relative to the hand frame: rotation = hand^-1 * body, and the
+        # translation puts the reference site (offset s in the body frame) at the hand origin.
+        hq_inv = np.empty(4)
+        mujoco.mju_negQuat(hq_inv, hand_quat)
+        rel_q = np.empty(4)
+        mujoco.mju_mulQuat(rel_q, hq_inv, d.xquat[body])
+        s_world = np.empty(3)
+        mujoco.mju_rotVecQuat(s_world, m.site_pos[site], d.xquat[body])
+        rel_p = np.empty(3)
+        mujoco.mju_rotVecQuat(rel_p, -s_world, hq_inv)
+        # weld data: anchor (3), relpose pos (3), relpose quat (4), torquescale
+        m.eq_data[eq, 0:3] = 0.0
+        m.eq_data[eq, 3:6] = rel_p
+        m.eq_data[eq, 6:10] = rel_q
+        m.eq_data[eq, 10] = 1.0
+        d.eq_active[eq] = 1
+
+
+__all__ = ["HumanPlayer", "reference_site", "validate_replay"]

@@ -1,0 +1,174 @@
+"""The Jaco's controller: mink differential IK into position-servo targets, and the gripper.
+
+IK runs on a kinematic copy of the arm alone (arm + hand + optional tool, same
+base pose, no objects), so it can never move a free object (DESIGN.md). Per
+control step (100 Hz): a FrameTask on the tracked site (position cost 1,
+orientation cost 0.5), a PostureTask (1e-2) toward the home posture, the
+configuration limits and a 0.8 rad/s velocity limit, solved with daqp; the
+IK velocity is integrated into the IK configuration, whose arm joints become
+the position-servo targets of the simulated arm. Only the finger servos and
+real finger contacts hold objects.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mink
+import mujoco
+import numpy as np
+from dm_control import mjcf
+
+from sim import scene as _scene
+from sim.types import SceneSpec
+
+#: Joint velocity limit of the IK, in [rad/s] (DESIGN.md).
+IK_VELOCITY_LIMIT = 0.8
+#: FrameTask costs (position, orientation) and PostureTask cost.
+FRAME_POSITION_COST = 1.0
+FRAME_ORIENTATION_COST = 0.5
+POSTURE_COST = 1e-2
+#: Height of the shoulder (joint 2 axis) above the base, in [m].
+SHOULDER_HEIGHT = 0.2755
+#: Largest distance from the shoulder to a pinch target the controller accepts, in [m].
+REACH = 0.80
+#: Smallest horizontal distance from the base axis to a target, in [m].
+MIN_RADIUS = 0.12
+
+
+def top_down_rotation(yaw: float) -> np.ndarray:
+    """Rotation matrix of the pinch (or tool) frame for a top-down grasp.
+
+    The frame's z axis (the approach direction, from the hand toward the finger
+    tips) points down; its x axis, the direction from fingers 2-3 toward
+    finger 1, has heading ``yaw`` [rad] about world z.
+    """
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]])
+
+
+def face_base_yaw(base: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """Hand yaw per target for the "face_base" policy, in [rad], unwrapped.
+
+    Finger 1 faces fingers 2-3 across the horizontal line from the base to the
+    target: the finger-1 direction is perpendicular to that line.
+    """
+    d = targets[:, :2] - base[None, :2]
+    return np.unwrap(np.arctan2(d[:, 1], d[:, 0]) + math.pi / 2)
+
+
+def build_ik_model(scene: SceneSpec) -> mujoco.MjModel:
+    """A kinematic model of the Jaco alone (with its tool) at the scene's base pose."""
+    root = mjcf.RootElement(model="jaco_ik")
+    frame = root.attach(_scene._build_robot(scene.tool))
+    frame.pos = scene.robot_base
+    frame.quat = _scene.yaw_quat(scene.robot_yaw)
+    spec = mujoco.MjSpec.from_string(root.to_xml_string(), assets=root.get_assets())
+    return spec.compile()
+
+
+class ArmIK:
+    """mink IK on the Jaco; its integrated configuration gives the arm's servo targets.
+
+    Args:
+        scene: the scene (for the base pose and tool).
+        site: the tracked site in the IK model (:data:`sim.scene.PINCH_SITE` or ``TOOL_SITE``).
+        q_arm: (6,) start arm joint angles, in [rad].
+        control_dt: IK integration step, in [s].
+    """
+
+    def __init__(self, scene: SceneSpec, site: str, q_arm: np.ndarray, control_dt: float) -> None:
+        self.model = build_ik_model(scene)
+        self.dt = control_dt
+        self.site = site
+        q = self.model.qpos0.copy()
+        self._arm_qadr = np.array([self.model.joint(n).qposadr[0] for n in _scene.ARM_JOINTS])
+        q[self._arm_qadr] = q_arm
+        for n in _scene.FINGER_JOINTS:
+            q[self.model.joint(n).qposadr[0]] = _scene.FINGER_HOME
+        self.configuration = mink.Configuration(self.model, q)
+        self.frame_task = mink.FrameTask(
+            frame_name=site,
+            frame_type="site",
+            position_cost=FRAME_POSITION_COST,
+            orientation_cost=FRAME_ORIENTATION_COST,
+            lm_damping=1.0,
+        )
+        home = q.copy()
+        home[self._arm_qadr] = _scene.HOME_ARM_Q
+        self.posture_task = mink.PostureTask(self.model, cost=POSTURE_COST)
+        self.posture_task.set_target(home)
+        self.tasks = [self.frame_task, self.posture_task]
+        self.limits = [
+            mink.ConfigurationLimit(self.model),
+            mink.VelocityLimit(self.model, {n: IK_VELOCITY_LIMIT for n in _scene.ARM_JOINTS}),
+        ]
+        self._site_id = self.model.site(site).id
+        self._arm_vadr = np.array([self.model.joint(n).dofadr[0] for n in _scene.ARM_JOINTS])
+        #: last IK velocity (nv,), in [rad/s]
+        self.velocity = np.zeros(self.model.nv)
+
+    @property
+    def qdot_arm(self) -> np.ndarray:
+        """(6,) last IK joint velocities of the arm, in [rad/s] (the servos' velocity feed-forward)."""
+        return self.velocity[self._arm_vadr]
+
+    @property
+    def q_arm(self) -> np.ndarray:
+        """(6,) current IK arm joint angles (the servo targets), in [rad]."""
+        return self.configuration.q[self._arm_qadr]
+
+    def site_pos(self) -> np.ndarray:
+        """World position of the tracked site in the IK model, in [m]."""
+        return self.configuration.data.site_xpos[self._site_id]
+
+    def step(self, pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
+        """One IK step toward the site pose (``pos`` [m], ``rot`` (3, 3)); returns the (6,) servo targets.
+
+        Raises:
+            mink.NoSolutionFound: the QP has no solution (the caller turns it into a failure).
+        """
+        self.frame_task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rot), pos))
+        vel = mink.solve_ik(self.configuration, self.tasks, self.dt, solver="daqp", damping=1e-3, limits=self.limits)
+        self.configuration.integrate_inplace(vel, self.dt)
+        self.velocity = vel
+        return self.q_arm
+
+
+def shoulder_position(scene: SceneSpec) -> np.ndarray:
+    """World position of the Jaco's shoulder (joint 2), in [m]."""
+    return np.asarray(scene.robot_base, dtype=float) + np.array([0.0, 0.0, SHOULDER_HEIGHT])
+
+
+def unreachable(scene: SceneSpec, targets: np.ndarray, times: np.ndarray) -> str | None:
+    """A short reason when a pinch/tool target lies out of the arm's reach, else None.
+
+    Checks the distance from the shoulder (<= :data:`REACH`), the horizontal
+    distance from the base axis (>= :data:`MIN_RADIUS`) and the table top
+    (a target more than 1 cm below it).
+    """
+    sh = shoulder_position(scene)
+    dist = np.linalg.norm(targets - sh[None], axis=1)
+    rad = np.linalg.norm(targets[:, :2] - sh[None, :2], axis=1)
+    checks = (
+        (dist > REACH, lambda i: f"{dist[i]:.2f} m from the shoulder, reach {REACH:.2f} m"),
+        (rad < MIN_RADIUS, lambda i: f"{rad[i]:.2f} m from the base axis, minimum {MIN_RADIUS:.2f} m"),
+        (targets[:, 2] < _scene.TABLE_TOP_Z - 0.01, lambda i: f"z = {targets[i, 2]:.3f} m, below the table top"),
+    )
+    for bad, why in checks:
+        if bad.any():
+            i = int(np.argmax(bad))
+            p = np.round(targets[i], 3).tolist()
+            return f"unreachable target at t={times[i]:.2f}s {p}: {why(i)}"
+    return None
+
+
+__all__ = [
+    "ArmIK",
+    "REACH",
+    "build_ik_model",
+    "face_base_yaw",
+    "shoulder_position",
+    "top_down_rotation",
+    "unreachable",
+]
