@@ -115,27 +115,44 @@ def horizontal_offset(ep: Any, a: str, b: str) -> float:
     return float(np.hypot(d[0], d[1]))
 
 
-def footprint_radius(ep: Any, name: str) -> float:
-    """Largest horizontal reach of a body's collision geoms from its origin, in the body frame, in [m].
+def _geom_reach(m: mujoco.MjModel, g: int) -> float:
+    """Largest horizontal distance of geom ``g``'s surface from its body's z axis, in the body frame, in [m]."""
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, m.geom_quat[g])
+    rot = rot.reshape(3, 3)
+    pos = m.geom_pos[g]
+    size = m.geom_size[g]
+    kind = mujoco.mjtGeom(int(m.geom_type[g]))
+    if kind == mujoco.mjtGeom.mjGEOM_MESH:  # exact: the vertices (mesh frame = geom frame)
+        adr, num = m.mesh_vertadr[m.geom_dataid[g]], m.mesh_vertnum[m.geom_dataid[g]]
+        pts = m.mesh_vert[adr : adr + num] @ rot.T + pos
+        return float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
+    if abs(rot[2, 2]) > 1 - 1e-9:  # axis along body z: closed forms
+        if kind in (mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_SPHERE):
+            return float(np.hypot(*pos[:2]) + size[0])
+        if kind == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
+            return float(np.hypot(*pos[:2]) + max(size[0], size[1]))
+    # anything else: corners of its bounding box (an upper bound)
+    c, h = m.geom_aabb[g][:3], m.geom_aabb[g][3:]
+    corners = c + h * np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+    pts = corners @ rot.T + pos
+    return float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
 
-    For a cylinder cup this is its radius; for a box the larger half side. Used
-    as the default ``max_offset`` of :func:`resting_on`: a top object whose
-    centre lies beyond its support's outline is not resting on it.
+
+def footprint_radius(ep: Any, name: str) -> float:
+    """Largest horizontal reach of a body's collision geoms from its z axis, in the body frame, in [m].
+
+    For a cylinder cup this is its radius, for a tapered cup its wide end,
+    for a box the half diagonal. Used as the default ``max_offset`` of
+    :func:`resting_on`: a top object whose centre lies beyond its support's
+    outline is not resting on it.
     """
     m = ep.model
     r = 0.0
     for g in ep.geom_ids(name):
         if m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0:
             continue  # visual only
-        size = m.geom_size[g]
-        kind = m.geom_type[g]
-        if kind in (mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_SPHERE):
-            reach = size[0]
-        elif kind in (mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_ELLIPSOID):
-            reach = max(size[0], size[1])
-        else:  # meshes and others: half extent of their bounding box
-            reach = max(m.geom_aabb[g][3], m.geom_aabb[g][4])
-        r = max(r, float(np.hypot(*m.geom_pos[g][:2]) + reach))
+        r = max(r, _geom_reach(m, int(g)))
     if r == 0.0:
         raise SimError(f"object {name!r} has no collision geom; pass max_offset explicitly")
     return r

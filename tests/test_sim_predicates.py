@@ -139,6 +139,7 @@ def test_offset_beyond_max_offset_fails_even_when_resting(centred):
     assert P.resting_on(centred, "cup_top", "cup_bottom", max_offset=R)
     assert not P.resting_on(centred, "cup_top", "cup_bottom", max_offset=-1.0)
     assert P.footprint_radius(centred, "cup_bottom") == pytest.approx(R)
+    assert P.footprint_radius(centred, "table") == pytest.approx(np.hypot(0.7, 0.35))  # a box: its half diagonal
 
 
 def test_tipped_cup_is_not_upright():
@@ -368,3 +369,28 @@ def test_real_scene_cup_pile_both_ways():
     off = _real_stack(1.5 * R)
     assert not P.resting_on(off, "cup_up", "cup_low")
     assert P.on_table(off, "cup_up")
+
+
+def _real_tower(spacing: float):
+    episode = pytest.importorskip("sim.episode")
+    from sim.types import ObjectSpec, SceneSpec
+
+    y = -0.1
+    scene = SceneSpec(robot_base=(0.0, 0.45, TABLE_Z), robot_yaw=-np.pi / 2, objects=(
+        ObjectSpec("left", "tapered_cup", (-spacing / 2, y, TABLE_Z), inverted=True),
+        ObjectSpec("right", "tapered_cup", (spacing / 2, y, TABLE_Z), inverted=True),
+        ObjectSpec("top", "cup", (0.0, y, TABLE_Z + H + 0.003)),
+    ))
+    ep = episode.Episode(scene)
+    ep.settle(1.5)
+    return ep
+
+
+def test_real_scene_bridge_both_ways():
+    ok = _real_tower(0.075)  # DESIGN.md: inverted tapered cups 7.5 cm apart carry the bridge
+    assert P.bridging(ok, "top", "left", "right", max_offset=0.01)
+    assert P.upright(ok, "left", inverted=True) and not P.upright(ok, "left")
+    assert P.footprint_radius(ok, "left") == pytest.approx(0.035, abs=1e-4)  # the wide end (mesh vertices)
+    far = _real_tower(0.16)  # 11 cm between the supports' tops: a 6 cm cup falls through
+    assert not P.bridging(far, "top", "left", "right")
+    assert P.on_table(far, "top")
