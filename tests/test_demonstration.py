@@ -99,6 +99,9 @@ def test_gripper_schedule_thresholds_the_mean():
     s = gripper_schedule(demos)
     np.testing.assert_array_equal(s, np.r_[np.zeros(30), np.ones(20)])  # closed where >= 2 of 3 are
     np.testing.assert_array_equal(gripper_schedule(demos, threshold=0.1), np.r_[np.zeros(25), np.ones(25)])
+    # a tie (half the demonstrations closed) counts as closed: mean >= threshold
+    tie = gripper_schedule([demo(gripper=g[0]), demo(gripper=g[2])])
+    np.testing.assert_array_equal(tie, np.r_[np.zeros(25), np.ones(25)])
     with pytest.raises(InsufficientDataError):
         gripper_schedule([])
 
