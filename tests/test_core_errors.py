@@ -52,6 +52,8 @@ def test_fit_bad_training_sets():
     flat = demos(n=2, D=2)
     raises(ShapeError, "demonstration 1\\[pos1-demo2\\]: D = 2", TPInference().fit, [d[0], flat[1]])
     raises(ShapeError, "Demonstration", TPInference().fit, [d[0], "not a demo"])
+    raises(ShapeError, "sequence of tpinfer.Demonstration", TPInference().fit, 42)
+    raises(ShapeError, "sequence of tpinfer.Demonstration", MeanTrajectory().fit, None)
     raises(UnknownFrameError, "missing frame 'cup'", TPInference(human_frames=("human", "cup")).fit, d)
 
 

@@ -7,7 +7,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from tpinfer._validate import as_trajectory
-from tpinfer.demonstration import Demonstration, Prediction, check_demonstrations, gripper_schedule
+from tpinfer.demonstration import Demonstration, Prediction, as_demo_list, check_demonstrations, gripper_schedule
 from tpinfer.errors import NotFittedError, ParameterError, ShapeError
 from tpinfer.frames import Frame
 
@@ -35,7 +35,7 @@ class MeanTrajectory:
             raise ParameterError(f"MeanTrajectory: reg must be a finite number >= 0 in [m²], got {self.reg!r}")
         if not 0.0 <= float(self.gripper_threshold) <= 1.0:
             raise ParameterError(f"MeanTrajectory: gripper_threshold must be in [0, 1], got {self.gripper_threshold}")
-        demos = [demos] if isinstance(demos, Demonstration) else list(demos)
+        demos = as_demo_list(demos)
         T, D = check_demonstrations(demos, min_count=2)
         R = np.stack([d.robot for d in demos])
         self.mean_ = R.mean(axis=0)

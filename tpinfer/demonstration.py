@@ -178,6 +178,18 @@ class Prediction:
         require_finite(self.gripper, "Prediction.gripper")
 
 
+def as_demo_list(demos) -> list[Demonstration]:
+    """``demos`` as a list (one :class:`Demonstration` becomes a list of one)."""
+    if isinstance(demos, Demonstration):
+        return [demos]
+    try:
+        return list(demos)
+    except TypeError:
+        raise ShapeError(
+            f"expected a sequence of tpinfer.Demonstration, got {type(demos).__name__}"
+        ) from None
+
+
 def gripper_schedule(demos: Sequence[Demonstration], threshold: float = 0.5) -> np.ndarray:
     """The gripper schedule of a training set: per-step mean command, thresholded.
 
@@ -185,7 +197,7 @@ def gripper_schedule(demos: Sequence[Demonstration], threshold: float = 0.5) -> 
     demonstrations' gripper commands is >= ``threshold``. Demonstrations must
     share T (see :func:`check_demonstrations`).
     """
-    demos = [demos] if isinstance(demos, Demonstration) else list(demos)
+    demos = as_demo_list(demos)
     if not demos:
         raise InsufficientDataError("gripper_schedule: got no demonstrations")
     T = demos[0].steps
@@ -205,7 +217,7 @@ def check_demonstrations(
     and D, at least ``min_count`` of them, and each must carry the ``frames``
     named.
     """
-    demos = list(demos) if not isinstance(demos, Demonstration) else [demos]
+    demos = as_demo_list(demos)
     if len(demos) < min_count:
         raise InsufficientDataError(
             f"need at least {min_count} demonstrations to fit, got {len(demos)}"

@@ -10,7 +10,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from tpinfer._validate import as_trajectory
-from tpinfer.demonstration import Demonstration, Prediction, check_demonstrations, gripper_schedule
+from tpinfer.demonstration import Demonstration, Prediction, as_demo_list, check_demonstrations, gripper_schedule
 from tpinfer.errors import (
     DegenerateInputError,
     NotARotationError,
@@ -167,7 +167,7 @@ class TPInference:
     def fit(self, demos: Sequence[Demonstration]) -> TPInference:
         """Learn the human and robot models from the training demonstrations; return self."""
         self._check_frame_params()
-        demos = [demos] if isinstance(demos, Demonstration) else list(demos)
+        demos = as_demo_list(demos)
         names = tuple(dict.fromkeys([*self.human_frames, *self.robot_frames]))
         T, D = check_demonstrations(demos, min_count=2, frames=names)
         axis = self._check_params(D)
