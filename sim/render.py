@@ -43,9 +43,7 @@ def _default_gl() -> str | None:
     return None
 
 
-#: The user's own MUJOCO_GL choice (None: unset when this module was first imported).
-_USER_GL = os.environ.get("MUJOCO_GL")
-if _USER_GL is None and (_gl := _default_gl()) is not None:
+if "MUJOCO_GL" not in os.environ and (_gl := _default_gl()) is not None:
     os.environ["MUJOCO_GL"] = _gl
 
 import importlib  # noqa: E402
@@ -65,14 +63,15 @@ from sim.errors import SimError  # noqa: E402
 def _switch_to_headless() -> str | None:
     """Make MuJoCo's off-screen renderer use the headless default when it was imported too early.
 
-    When ``mujoco`` was imported before this module with ``MUJOCO_GL`` unset,
-    MuJoCo bound its GL backend to GLFW, which needs a display. If the user
-    chose no backend and PyOpenGL is not bound to another platform yet, point
-    MuJoCo's ``GLContext`` at the default headless backend (EGL or OSMesa).
-    Returns the backend switched to, or None when nothing changed.
+    When ``mujoco`` was imported before ``MUJOCO_GL`` was set, MuJoCo bound
+    its GL backend to GLFW, which needs a display. When ``MUJOCO_GL`` now
+    names a headless backend (EGL or OSMesa) that differs from the bound one
+    and PyOpenGL is not bound to another platform yet, point MuJoCo's
+    ``GLContext`` at it. Returns the backend switched to, or None when nothing
+    changed.
     """
     want = os.environ.get("MUJOCO_GL")
-    if _USER_GL is not None or want not in ("egl", "osmesa"):
+    if want not in ("egl", "osmesa"):
         return None
     try:
         from mujoco.rendering.classic import gl_context
