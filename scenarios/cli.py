@@ -248,10 +248,56 @@ def _cmd_view(args: argparse.Namespace) -> int:
     task = protocol.resolve_task(args.task)
     protocol.check_episode(task, args.position, args.demo, args.protocol)
     check_method(args.method)
-    from scenarios import viewer
-
-    viewer.view_episode(task, args.position, args.demo, args.method, args.protocol, args.seed)
+    res = view_episode(task, args.position, args.demo, args.method, args.protocol, args.seed, speed=args.speed)
+    _print_episode(res, False)
     return 0
+
+
+def view_episode(task: Any, position: int, demo: int, method: str, protocol_name: str, seed: int, *,
+                 speed: float = 1.0) -> dict[str, Any]:
+    """Run one episode in :func:`mujoco.viewer.launch_passive`, paced at ``speed`` x real time.
+
+    The window stays open after the episode until the user closes it.
+    Returns the episode's result dict (as ``run`` prints it).
+    """
+    import mujoco.viewer
+
+    from scenarios import protocol
+    from sim.episode import run_episode
+
+    if not speed > 0:
+        raise UsageError(f"--speed must be positive, got {speed}")
+    t_start = time.perf_counter()
+    p = protocol.predict(task, position, demo, method, protocol_name, seed)
+    if p.prediction is None:
+        raise UsageError(f"nothing to view: {p.failure}")
+    plan = task.robot_plan(p.prediction.robot, p.prediction.gripper, p.test)
+    state: dict[str, Any] = {}
+
+    def show(ep: Any) -> None:
+        viewer = state.get("viewer")
+        if viewer is None:
+            viewer = state["viewer"] = mujoco.viewer.launch_passive(ep.model, ep.data)
+            state["t0"], state["sim0"] = time.perf_counter(), ep.time
+        if not viewer.is_running():
+            return
+        viewer.sync()
+        lag = (ep.time - state["sim0"]) / speed - (time.perf_counter() - state["t0"])
+        if lag > 0:
+            time.sleep(lag)
+
+    ep = run_episode(task.scene(p.test), task.human_replay(p.test), plan, task.predicates(p.test),
+                     observers=[(show, 60.0)])
+    viewer = state.get("viewer")
+    while viewer is not None and viewer.is_running():
+        time.sleep(0.05)
+    res: dict[str, Any] = {"task": task.name, "position": position, "demo": demo, "method": method,
+                           "protocol": protocol_name, "seed": seed, "method_fit_s": p.fit_s,
+                           "method_predict_s": p.predict_s, "success": bool(ep.success),
+                           "predicates": dict(ep.predicates), "failure": ep.failure, "sim_time_s": ep.sim_time_s}
+    res.update(protocol.scores(task, p.test, p.prediction.robot))
+    res["wall_time_s"] = time.perf_counter() - t_start
+    return res
 
 
 # ---------------------------------------------------------------- parser
@@ -315,6 +361,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("view", help="watch an episode in the interactive MuJoCo viewer (needs a display)")
     _episode_args(p)
+    p.add_argument("--speed", type=float, default=1.0, help="playback speed, x real time (default 1)")
     p.set_defaults(func=_cmd_view)
     return parser
 

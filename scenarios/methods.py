@@ -89,7 +89,7 @@ def check_method(spec: str) -> str:
     )
 
 
-def make_method(spec: str, task: Any = None) -> BoundMethod:
+def make_method(spec: str, task: Any = None, seed: int | None = None) -> BoundMethod:
     """A new, unfitted :class:`BoundMethod` for ``spec``.
 
     Args:
@@ -97,13 +97,15 @@ def make_method(spec: str, task: Any = None) -> BoundMethod:
         task: the :class:`scenarios.tasks.base.Task` the method is used on;
             its ``method_options(name) -> dict`` hook (if it has one) and its
             ``human_frames`` / ``robot_frames`` configure the built-in methods.
+        seed: passed as ``random_state`` to a built-in method that takes one
+            (the ProMP mixture's initialisation), so fits are reproducible.
     """
     spec = check_method(spec)
     if spec == "oracle":
         return BoundMethod(spec, _Oracle())
     if spec in _CLASSES:
         cls = _builtin_class(spec)
-        return BoundMethod(spec, cls(**_options(cls, spec, task)))
+        return BoundMethod(spec, cls(**_options(cls, spec, task, seed)))
     cls = _user_class(spec)
     try:
         model = cls()
@@ -289,10 +291,8 @@ def _import_user_module(mod_name: str) -> ModuleType:
     return importlib.import_module(mod_name)
 
 
-def _options(cls: type, name: str, task: Any) -> dict[str, Any]:
+def _options(cls: type, name: str, task: Any, seed: int | None = None) -> dict[str, Any]:
     """Constructor keywords for a built-in method on ``task`` (only those ``cls`` accepts)."""
-    if task is None:
-        return {}
     hook = getattr(task, "method_options", None)
     opts: dict[str, Any] = dict(hook(name) or {}) if callable(hook) else {}
     try:
@@ -302,6 +302,8 @@ def _options(cls: type, name: str, task: Any) -> dict[str, Any]:
     for key in ("human_frames", "robot_frames"):
         if key in params and key not in opts and hasattr(task, key):
             opts[key] = tuple(getattr(task, key))
+    if seed is not None and "random_state" in params and "random_state" not in opts:
+        opts["random_state"] = int(seed) % 2**32
     if not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
         opts = {k: v for k, v in opts.items() if k in params}
     return opts

@@ -149,7 +149,7 @@ def predict(task: str | Task, position: int, demo: int, method: str, protocol: s
     demos = demonstrations(t, position, seed)
     train, test = split(demos, demo, protocol)
     try:
-        bound = make_method(method, t)
+        bound = make_method(method, t, seed=episode_seed(seed, t.name, position, demo, protocol, method))
     except TPInferError:
         raise
     except Exception as exc:  # a user class whose constructor has a bug

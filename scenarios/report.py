@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections import Counter, defaultdict
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -76,11 +77,15 @@ def _stats(values: Iterable[float | None]) -> dict[str, float | int | None]:
 def failure_reason(result: dict[str, Any]) -> str | None:
     """A short category of why an episode failed (None when it succeeded).
 
-    The failure text up to its first ``:`` ("method fit failed", "unreachable
-    target", ...), else ``"predicate false: <names>"``.
+    The failure text up to its first ``:`` with times and numbers dropped
+    ("method fit failed", "ik failure", "unreachable target", ...), else
+    ``"predicate false: <names>"``.
     """
     if result.get("failure"):
-        return str(result["failure"]).split(":", 1)[0].strip() or "failure"
+        head = str(result["failure"]).split(":", 1)[0]
+        head = re.sub(r"\s+(at|after)\s+t\s*=\s*[-+\d.eE]+\s*s?\b", "", head)
+        head = re.sub(r"[-+]?\d+(\.\d+)?([eE][-+]?\d+)?", "#", head)
+        return " ".join(head.split()) or "failure"
     if result.get("success"):
         return None
     false = sorted(k for k, v in (result.get("predicates") or {}).items() if not v)

@@ -33,6 +33,14 @@ def test_summary_statistics_per_group_and_position():
     assert st["positions"]["1"]["success_rate"] == 0.5 and st["positions"]["2"]["task_error_m"]["n"] == 1
 
 
+def test_failure_reasons_group_without_times_and_numbers():
+    rs = [_r("tower", "tp", "test2", 1, k, 0.1, 0.1, False, failure=f"ik failure at t={t}s: IK error {e} cm")
+          for k, (t, e) in enumerate([(3.71, 52.6), (3.82, 50.1)], start=1)]
+    rs.append(_r("tower", "tp", "test2", 1, 3, 0.1, 0.1, False, failure="physics diverged at t=1.25"))
+    st = report.summarize(rs)["tasks"]["tower"]["tp"]["test2"]
+    assert st["failures"] == {"ik failure": 2, "physics diverged": 1} and st["n_failed"] == 3
+
+
 def test_orderings_agree_and_differ():
     rs = [_r("cuppile", "tp", "test1", 1, 1, 0.02, 0.06, True),  # thesis: ProMP lower on cuppile
           _r("cuppile", "promp", "test1", 1, 1, 0.01, 0.08, True),
