@@ -69,9 +69,20 @@ def test_dmp_ip_conditioning_equals_closed_form():
     n_h = model.params_.shape[1] // 2
     ph = model._dmp.parameters(test.human).reshape(-1)
     m, S = model.mean_, model.cov_
-    k = S[n_h:, :n_h] @ np.linalg.inv(S[:n_h, :n_h])
-    np.testing.assert_allclose(mu_r.reshape(-1), m[n_h:] + k @ (ph - m[:n_h]), rtol=1e-8, atol=1e-8)
-    np.testing.assert_allclose(cov_r, S[n_h:, n_h:] - k @ S[:n_h, n_h:], rtol=1e-7, atol=1e-9)
+    # Σ_D of the human parameters: white noise σ² on the 60 x 2 positions, through the
+    # (linear) trajectory -> parameter map, found here column by column by perturbation
+    cols = []
+    for t in range(60):
+        for d in range(2):
+            y = test.human.copy()
+            y[t, d] += 1.0
+            cols.append(model._dmp.parameters(y).reshape(-1) - ph)
+    J = np.array(cols).T
+    s_d = model.obs_noise * J @ J.T
+    np.testing.assert_allclose(model.param_noise_, s_d, rtol=1e-6, atol=1e-9 * np.abs(s_d).max())
+    k = S[n_h:, :n_h] @ np.linalg.inv(S[:n_h, :n_h] + s_d)
+    np.testing.assert_allclose(mu_r.reshape(-1), m[n_h:] + k @ (ph - m[:n_h]), rtol=1e-7, atol=1e-8)
+    np.testing.assert_allclose(cov_r, S[n_h:, n_h:] - k @ S[:n_h, n_h:], rtol=1e-6, atol=1e-9)
     # and predict rolls out exactly these parameters from the training mean start
     pred = model.predict(test.human)
     rmap = model._dmp.rollout_map(60)
@@ -112,6 +123,8 @@ def test_bad_inputs_raise_typed_errors():
     for bad in (0.0, -1.0, "a"):
         with pytest.raises(ParameterError, match="cov_reg"):
             DMPInteractionPrimitive(cov_reg=bad)
+        with pytest.raises(ParameterError, match="obs_noise"):
+            DMPInteractionPrimitive(obs_noise=bad)
     with pytest.raises(NotFittedError):
         DMPInteractionPrimitive().predict(train[0].human)
     with pytest.raises(NotFittedError):

@@ -28,13 +28,21 @@ DMP interaction primitive (Amor 2014). Each demonstration gives the human's
 and the robot's DMP parameters, ``p = [w_1, g_1, ..., w_D, g_D]`` per agent;
 a joint Gaussian over ``[p_H; p_R]`` (sample mean and covariance,
 regularised) is conditioned on the parameters of the observed human movement
-(eq 2.20, 2.21, :func:`tpinfer.gaussians.condition_gaussian`); the robot's
+(eq 2.20, 2.21, :func:`tpinfer.gaussians.condition_gaussian`) with an
+observation noise ``Σ_D = σ² L Lᵀ``, where ``L`` is the (linear) map from a
+trajectory to its DMP parameters (eq 2.17-2.18): white position noise of
+variance σ² seen through the finite differences and the 1/x of the forcing
+term. Without it the late weights (x small) and the acceleration terms, which
+carry mostly noise and speed variation, dominate the regression from only N
+demonstrations; with it the DMP-IP's held-out error on the task
+demonstrations fell by a factor 2-5 (the ``scripts/promp_accuracy.py``
+figures). The robot's
 DMP is rolled out from the training mean start. Its per-step covariance is
 the exact linear propagation ``M Σ_R|H Mᵀ`` of the parameter posterior.
 
 Regularisation. The weights (accelerations, tens of m per unit time²) and the
 goals (m) have very different scales, so the covariance is loaded relative to
-each parameter's variance: ``Σ + cov_reg · diag(max(diag Σ, floor))``, with
+each parameter's variance: ``Σ + cov_reg · diag(max(diag Σ, floor))`` (default ``cov_reg`` 1e-4), with
 ``floor = 1e-9 · max(diag Σ)``. This is a ridge on the human-to-robot
 regression, invariant to the units of each parameter.
 """
@@ -218,12 +226,16 @@ class DMPInteractionPrimitive:
     Args:
         n_basis, alpha_y, beta_y, alpha_x, width_factor, ridge, substeps: of the
             per-dimension :class:`DMP` (shared by human and robot).
+        obs_noise: variance σ² of white noise on the observed human positions,
+            in [m^2] (> 0), propagated to the human's DMP parameters (see
+            the module notes; default 1e-4, a 1 cm standard deviation).
         cov_reg: relative diagonal loading of the parameter covariance (> 0).
 
     Fitted attributes: ``params_`` (N, 2·D·(B+1)) per-demonstration parameters
     (human then robot, ``[w, g]`` per dimension), ``mean_`` and ``cov_`` of the
     joint Gaussian, ``robot_start_`` (D,), ``robot_start_velocity_`` (D,),
-    ``gripper_`` (T,), ``robot_mean_`` (T, D) training mean.
+    ``gripper_`` (T,), ``robot_mean_`` (T, D) training mean, ``param_noise_``
+    (Σ_D of the human parameters).
     """
 
     def __init__(
@@ -235,7 +247,8 @@ class DMPInteractionPrimitive:
         width_factor: float = 1.0,
         ridge: float = 1e-8,
         substeps: int = 10,
-        cov_reg: float = 1e-2,
+        obs_noise: float = 1e-4,
+        cov_reg: float = 1e-4,
     ) -> None:
         self.n_basis = n_basis
         self.alpha_y = alpha_y
@@ -244,11 +257,13 @@ class DMPInteractionPrimitive:
         self.width_factor = width_factor
         self.ridge = ridge
         self.substeps = substeps
+        self.obs_noise = obs_noise
         self.cov_reg = cov_reg
         self._make_dmp()
 
     def _make_dmp(self) -> DMP:
-        _number(self.cov_reg, "cov_reg", "DMPInteractionPrimitive")
+        self._cov_reg = _number(self.cov_reg, "cov_reg", "DMPInteractionPrimitive")
+        self._sigma2 = _number(self.obs_noise, "obs_noise (variance in m^2)", "DMPInteractionPrimitive")
         try:
             return DMP(self.n_basis, self.alpha_y, self.beta_y, self.alpha_x, self.width_factor, self.ridge,
                        self.substeps)
@@ -275,13 +290,16 @@ class DMPInteractionPrimitive:
         cov = diff.T @ diff / (len(demos) - 1)
         var = np.diag(cov)
         floor = 1e-9 * max(float(var.max()), 1e-300)
-        cov = cov + float(self.cov_reg) * np.diag(np.maximum(var, floor))
+        cov = cov + self._cov_reg * np.diag(np.maximum(var, floor))
         n_h = ph.shape[1]
         obs_idx = np.arange(n_h)
+        # Σ_D of the human's parameters: white position noise through the linear map y -> p
+        L = dmp.parameters(np.eye(T)[:, :, None])[:, 0, :].T  # (B + 1, T)
+        noise = np.kron(np.eye(D), self._sigma2 * (L @ L.T))
         # eq 2.20-2.21 gain and posterior covariance, independent of the observation
-        mu0, post_cov = condition_gaussian(mean, cov, obs_idx, mean[:n_h])
+        mu0, post_cov = condition_gaussian(mean, cov, obs_idx, mean[:n_h], noise)
         s_rh = cov[n_h:, :n_h]
-        gain = np.linalg.solve(cov[:n_h, :n_h], s_rh.T).T
+        gain = np.linalg.solve(cov[:n_h, :n_h] + noise, s_rh.T).T
         B1 = int(self.n_basis) + 1
         vel = np.gradient(R, 1.0 / (T - 1), axis=1, edge_order=2)
         self.robot_start_ = R[:, 0].mean(axis=0)
@@ -292,7 +310,7 @@ class DMPInteractionPrimitive:
         pc = post_cov.reshape(D, B1, D, B1)
         self._robot_cov = np.einsum("tb,dbec,tc->tde", self._rmap_wg, pc, self._rmap_wg)
         self._robot_cov = 0.5 * (self._robot_cov + np.swapaxes(self._robot_cov, 1, 2))
-        self._gain, self._mu0, self._n_h = gain, mu0, n_h
+        self._gain, self._mu0, self._n_h, self.param_noise_ = gain, mu0, n_h, noise
         self.params_, self.mean_, self.cov_ = params, mean, cov
         self.n_steps_, self.dim_ = T, D
         self.gripper_ = gripper_schedule(demos)
@@ -303,7 +321,7 @@ class DMPInteractionPrimitive:
         """Posterior mean (D, B + 1) and covariance of the robot's DMP parameters given ``human``."""
         y = self._check_human(human)
         ph = self._dmp.parameters(y).reshape(-1)
-        mu, cov = condition_gaussian(self.mean_, self.cov_, np.arange(self._n_h), ph)
+        mu, cov = condition_gaussian(self.mean_, self.cov_, np.arange(self._n_h), ph, self.param_noise_)
         return mu.reshape(self.dim_, -1), cov
 
     def _check_human(self, human) -> np.ndarray:
