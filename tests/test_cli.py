@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import io
 import json
+import os
 import subprocess
 import sys
+from contextlib import redirect_stdout
 from pathlib import Path
 
 import numpy as np
@@ -141,3 +144,49 @@ def test_console_script_error_is_one_line_without_traceback():
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [proc.stderr.strip()]
     assert proc.stderr.startswith("tpinfer-sim: error: unknown task 'nosuchtask'")
+
+
+# ---------------------------------------------------------------- real tasks and physics, end to end
+def _cli() -> list[str]:
+    exe = Path(sys.executable).with_name("tpinfer-sim")
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "scenarios.cli"]
+
+
+@pytest.mark.slow
+def test_real_run_oracle_succeeds_and_shifted_trajectory_fails(tmp_path):
+    proc = subprocess.run([*_cli(), "run", "cuppile", "--position", "1", "--demo", "2", "--method", "oracle",
+                           "--protocol", "test1", "--json"], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=300, env={**os.environ, "MUJOCO_GL": "egl"})
+    assert proc.returncode == 0, proc.stderr
+    res = json.loads(proc.stdout)
+    assert DESIGN_KEYS <= set(res)
+    assert res["success"] is True and res["failure"] is None, res
+    assert res["task_error_m"] == 0.0 and res["sim_time_s"] > 1.0 and all(res["predicates"].values())
+
+    task = protocol.resolve_task("cuppile")
+    demo = protocol.demonstrations(task, 1, 0)[1]
+    shifted = task.shifted_robot(demo, 0.05, np.random.default_rng(0))  # 5 cm off at the task point
+    npz = tmp_path / "shifted.npz"
+    np.savez(npz, robot=shifted, gripper=demo.gripper)
+    buf = io.StringIO()
+    with redirect_stdout(buf):
+        assert main(["execute", "cuppile", "--position", "1", "--demo", "2", "--trajectory", str(npz),
+                     "--json"]) == 0
+    off = json.loads(buf.getvalue())
+    assert off["success"] is False and off["task_error_m"] == pytest.approx(0.05, abs=0.005), off
+
+
+@pytest.mark.slow
+def test_real_eval_on_two_workers(tmp_path, capsys):
+    out = tmp_path / "ev"
+    argv = ["eval", "--tasks", "cuppile", "--methods", "oracle,mean", "--positions", "1", "--demos", "1",
+            "--protocols", "test2", "--workers", "2", "--quiet", "--no-plots", "--out", str(out)]
+    assert main(argv) == 0
+    results = [json.loads(x) for x in (out / "results.jsonl").read_text().splitlines()]
+    assert sorted(r["method"] for r in results) == ["mean", "oracle"]
+    by = {r["method"]: r for r in results}
+    assert by["oracle"]["success"] is True and by["oracle"]["rmse_m"] == 0.0
+    assert by["mean"]["rmse_m"] > 0.0 and by["mean"]["sim_time_s"] > 1.0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["tasks"]["cuppile"]["oracle"]["test2"]["success_rate"] == 1.0
+    assert "| cuppile | oracle | n/a | 1.00 (1/1) |" in (out / "report.md").read_text()
