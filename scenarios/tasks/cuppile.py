@@ -1,0 +1,125 @@
+"""Cuppile (thesis §5.1.1, app. A setup 1): the robot piles its cup on the human's.
+
+The human takes a cup from a spot at their right and puts it down at the
+object frame; the recording ends at the cup (the recorded point is the cup's
+centre, §5.2). The robot then picks its own cup from a spot near its base
+(pre-grasp 7 cm above, descend, close 1.2 s, lift), carries it over the
+human's cup, lowers it onto it, opens (0.8 s) and retreats 8 cm up. Task
+point: the placement step (the robot's release). Success: the robot's cup
+rests on the human's and stands upright after release and settling.
+
+Object frame: origin on the table top under the human's cup, yaw = the human
+frame's yaw + U(-0.35, 0.35) rad (the taped orientation marks of app. A; the
+cup's own orientation does not matter, the frame's does for the models).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scenarios import demos as D
+from scenarios.tasks.base import Predicate, ViaPointTask, register
+from tpinfer import Demonstration
+
+#: The human releases the cup this far above the table; it drops and settles, in [m].
+RELEASE_CLEARANCE = 0.003
+#: The robot releases its cup this far above the human cup's top, in [m].
+PLACE_CLEARANCE = 0.004
+#: Neutral point of the robot's tracked point in the robot frame, in [m].
+ROBOT_NEUTRAL = D.robot_neutral(D.CUP)
+
+
+@register
+class Cuppile(ViaPointTask):
+    """Pile the robot's cup on the cup the human placed."""
+
+    name = "cuppile"
+    n_positions = 5
+    setups = D.DEFAULT_SETUPS
+    cup_radius = D.CUP.radius
+    yaw_spread = 0.35
+
+    def make_demo(self, setup: D.Setup, placement: D.Placement, k: int, rng: np.random.Generator,
+                  var: D.Variability) -> Demonstration:
+        cup = D.CUP
+        style = D.Style.draw(var, rng)
+        hf, rf = setup.human_frame, setup.robot_frame
+        up = np.array([0.0, 0.0, 1.0])
+
+        # -- the human: from the cup's start spot to the placement (cup centre)
+        start_local = np.array([*setup.human_cups[0], 0.0])
+        start_local[:2] += rng.uniform(-var.start_jitter, var.start_jitter, 2)
+        s_bottom = hf.apply(start_local)
+        p_bottom = np.asarray(placement.b)
+        S = s_bottom + up * cup.centre
+        P = p_bottom + up * (cup.centre + RELEASE_CLEARANCE)
+        length = float(np.hypot(*(P - S)[:2]))
+        frac = 0.3 + 0.15 * rng.uniform()
+        peak = D.bulge_point(S, P, frac, var.lift + style.overshoot, style.bulge_for(length, var))
+        human_path = D.MinJerkPath([
+            D.Via(S, stop=True, dwell=0.15, tag="human_grasp"),
+            D.Via(peak),
+            D.Via(P + up * 0.03),
+            D.Via(P, stop=True, dwell=0.15, tag="human_release"),
+        ], speed=style.speed, t_min=0.35)
+        human = D.record(human_path, rng, var)
+
+        # -- the robot: pick its cup near the base, pile it on the human's cup
+        c_bottom = rf.apply([*setup.robot_cup, 0.0])
+        C = c_bottom + up * cup.centre
+        Q = p_bottom + up * (cup.height + cup.centre + PLACE_CLEARANCE)
+        N = rf.apply(ROBOT_NEUTRAL)
+        lift = C.copy()
+        lift[2] = D.TABLE_Z + 2.0 * cup.height + 0.04  # the held cup's bottom 4 cm over the human's cup
+        pre_place = Q + up * 0.06
+        mid = D.bulge_point(lift, pre_place, 0.5, 0.02 + 0.1 * style.arc, 0.2 * style.arc)
+        robot_path = D.MinJerkPath([
+            D.Via(N, stop=True, dwell=0.3),
+            D.Via(C + up * 0.07, stop=True, tag="robot_pregrasp"),
+            D.Via(C, stop=True, dwell=1.2, tag="robot_grasp", time=0.9),
+            D.Via(lift, stop=True, tag="robot_lifted", time=1.0),
+            D.Via(mid),
+            D.Via(pre_place, stop=True, tag="robot_preplace"),
+            D.Via(Q, stop=True, dwell=0.8, tag="robot_release", time=1.0),
+            D.Via(Q + up * 0.08, stop=True, tag="robot_retreat", time=0.8),
+        ], speed=style.robot_speed, t_min=0.5)
+        robot = D.record(robot_path, None, var)
+
+        D.check_on_table(s_bottom, "the human's cup start", setup)
+        D.check_on_table(p_bottom, f"cup placement {k}", setup)
+        D.check_on_table(c_bottom, "the robot's cup spot", setup)
+        D.check_human_reach(setup, P, f"cup placement {k}")
+        D.check_reach(setup, C, "the robot's cup spot", target=True)
+        D.check_reach(setup, Q, f"cup placement {k}", target=True)
+        D.check_reach(setup, robot, f"the robot movement of demonstration {k}")
+
+        hev, rev = human_path.fractions(), robot_path.fractions()
+        events = {"human_grasp": hev["human_grasp"], "human_release": hev["human_release"]}
+        events.update({key: val for key, val in rev.items() if key.startswith("robot_")})
+        meta = {
+            "robot_duration": robot_path.duration,
+            "events": events,
+            "carries": [{"obj": "cup_h", "grasp": 0.0, "release": hev["human_release"]}],
+            "objects": [
+                {"name": "cup_h", "kind": "cup", "pos": s_bottom.tolist(), "yaw": 0.0},
+                {"name": "cup_r", "kind": "cup", "pos": c_bottom.tolist(), "yaw": 0.0},
+            ],
+            "placements": {"cup_h": p_bottom.tolist(), "cup_r": (p_bottom + up * cup.height).tolist()},
+            "task_point": D.step_of(rev["robot_release"]),
+            "shift_window": [rev["robot_lifted"], rev["robot_preplace"], 1.0, 1.0],
+            "site": "held",
+            "held_offset": list(D.held_offset(cup)),
+            "style": {"big_move": style.big, "overshoot_m": style.overshoot},
+        }
+        frames = {"human": hf, "robot": rf, "object": placement.frame}
+        return Demonstration(human, robot, frames, D.gripper_schedule(rev["robot_grasp"], rev["robot_release"]),
+                             human_path.duration, meta)
+
+    def predicates(self, demo: Demonstration) -> dict[str, Predicate]:
+        from sim import predicates as P
+
+        return {
+            "stacked": lambda ep: P.resting_on(ep, "cup_r", "cup_h"),
+            "upright": lambda ep: P.upright(ep, "cup_r"),
+            "still": lambda ep: P.static(ep, "cup_r"),
+        }

@@ -1,0 +1,139 @@
+"""Drink (thesis §5.1.3, app. A setup 3): the human pours, the robot lifts the cup.
+
+A cup stands at the object frame. The human takes the bottle from a spot at
+their right, carries it to the cup, pours with the sharp curved movement of
+the spout (approach high, a quick curve down to just above the rim while the
+bottle tilts, a pause while pouring, a pull back up) and puts the bottle back
+where it was. The recorded point is the spout (§5.2: the marker centre
+translated to the pouring end of the bottle); the bottle tilts about the
+spout (``HumanReplay.tilt`` towards ``pour_target``). The bottle is heavy, so
+the vertical overshoot is smaller (§6.5). The robot then grasps the cup
+(pre-grasp 7 cm above, descend, close 1.2 s) and lifts it 12 cm, holding it
+1.5 s. Task point: the cup (the grasp step). Success: the cup is lifted and
+held by the fingers (``sim.predicates.lifted_and_held``).
+
+Object frame: origin on the table top under the cup, yaw = the human frame's
+yaw + U(-0.35, 0.35) rad.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scenarios import demos as D
+from scenarios.tasks.base import Predicate, ViaPointTask, register
+from tpinfer import Demonstration
+
+#: Largest bottle tilt while pouring (from upright), in [rad], and its spread.
+POUR_TILT = 1.75
+POUR_TILT_SPREAD = 0.15
+#: Pause while pouring, in [s], and its spread.
+POUR_TIME = 1.0
+#: Height the robot lifts the cup by, and the lifted_and_held thresholds.
+LIFT = 0.12
+LIFT_MIN = 0.06
+HOLD_S = 1.0
+ROBOT_NEUTRAL = D.robot_neutral(D.CUP)
+
+
+def tilt_profile(path: D.MinJerkPath, tilt_max: float, steps: int) -> np.ndarray:
+    """(steps,) bottle tilt over the human movement: 0, min-jerk up to ``tilt_max`` at the pour, back to 0."""
+    ev = path.fractions()
+    up = D.smooth_window(steps, (ev["human_approach"], ev["human_curve"], ev["human_pour_end"], ev["human_back"]))
+    return tilt_max * up
+
+
+@register
+class Drink(ViaPointTask):
+    """Pour a drink; the robot picks the cup up afterwards."""
+
+    name = "drink"
+    n_positions = 5
+    setups = D.DEFAULT_SETUPS
+    cup_radius = D.CUP.radius
+    yaw_spread = 0.35
+
+    def make_demo(self, setup: D.Setup, placement: D.Placement, k: int, rng: np.random.Generator,
+                  var: D.Variability) -> Demonstration:
+        cup = D.CUP
+        up = np.array([0.0, 0.0, 1.0])
+        hf, rf = setup.human_frame, setup.robot_frame
+        style = D.Style.draw(var, rng, heavy=True)
+
+        start_local = np.array([*setup.human_cups[0], 0.0])
+        start_local[:2] += rng.uniform(-var.start_jitter, var.start_jitter, 2)
+        b_bottom = hf.apply(start_local)
+        S = b_bottom + up * D.BOTTLE_HEIGHT  # the spout
+        c_bottom = np.asarray(placement.b)
+        Cc = c_bottom + up * cup.centre
+        rim = c_bottom + up * cup.height
+        u = (S - rim) * np.array([1.0, 1.0, 0.0])
+        u /= np.linalg.norm(u)
+        side = np.array([-u[1], u[0], 0.0])
+        flick = 0.03 * style.bulge / max(var.curvature, 1e-9)
+        # the spout comes in high, the bottle tilts (about the spout, its body swinging away from the cup)
+        # before the spout curves down to the rim: the bottle's bottom stays above the table throughout
+        A = rim + u * 0.14 + up * 0.22
+        curve = rim + u * 0.06 + up * 0.11 + side * flick
+        pour = rim + u * 0.015 + up * 0.05
+        back = rim + u * 0.12 + up * 0.22
+        length = float(np.hypot(*(A - S)[:2]))
+        pour_time = POUR_TIME * (1.0 + 0.2 * rng.uniform(-1.0, 1.0))
+        tilt_max = POUR_TILT + POUR_TILT_SPREAD * rng.uniform(-1.0, 1.0)
+        human_path = D.MinJerkPath([
+            D.Via(S, stop=True, dwell=0.2, tag="human_grasp"),
+            D.Via(D.bulge_point(S, A, 0.5, 0.04 + style.overshoot, style.bulge_for(length, var))),
+            D.Via(A, tag="human_approach"),
+            D.Via(curve, tag="human_curve"),
+            D.Via(pour, stop=True, dwell=pour_time, tag="human_pour", time=0.45),
+            D.Via(back, tag="human_back", time=0.45),
+            D.Via(D.bulge_point(back, S + up * 0.04, 0.5, 0.02, -0.5 * style.bulge_for(length, var))),
+            D.Via(S + up * 0.03),
+            D.Via(S, stop=True, dwell=0.2, tag="human_release"),
+        ], speed=style.speed, t_min=0.35)
+        human = D.record(human_path, rng, var)
+        tilt = tilt_profile(human_path, tilt_max, human.shape[0])
+
+        N = rf.apply(ROBOT_NEUTRAL)
+        robot_path = D.MinJerkPath([
+            D.Via(N, stop=True, dwell=0.2),
+            D.Via(Cc + up * 0.07, stop=True, tag="robot_pregrasp"),
+            D.Via(Cc, stop=True, dwell=1.2, tag="robot_grasp", time=0.9),
+            D.Via(Cc + up * LIFT, stop=True, dwell=HOLD_S + 0.5, tag="robot_lifted", time=1.0),
+        ], speed=style.robot_speed, t_min=0.5)
+        robot = D.record(robot_path, None, var)
+
+        D.check_on_table(b_bottom, "the bottle's start", setup)
+        D.check_on_table(c_bottom, f"cup placement {k}", setup)
+        D.check_human_reach(setup, pour, f"the pour over cup placement {k}")
+        D.check_reach(setup, Cc, f"cup placement {k}", target=True)
+        D.check_reach(setup, robot, f"the robot movement of demonstration {k}")
+
+        hev, rev = human_path.fractions(), robot_path.fractions()
+        events = {key: val for key, val in hev.items() if key.startswith("human_")}
+        events.update({key: val for key, val in rev.items() if key.startswith("robot_")})
+        meta = {
+            "robot_duration": robot_path.duration,
+            "events": events,
+            "carries": [{"obj": "bottle", "grasp": 0.0, "release": hev["human_release"]}],
+            "objects": [
+                {"name": "bottle", "kind": "bottle", "pos": b_bottom.tolist(), "yaw": 0.0},
+                {"name": "cup", "kind": "cup", "pos": c_bottom.tolist(), "yaw": float(placement.yaw)},
+            ],
+            "placements": {"bottle": b_bottom.tolist(), "cup": c_bottom.tolist()},
+            "task_point": D.step_of(rev["robot_grasp"]),
+            "shift_window": [0.0, rev["robot_pregrasp"], 1.0, 1.0],
+            "site": "held",
+            "held_offset": list(D.held_offset(cup)),
+            "tilt": tilt.tolist(),
+            "pour_target": Cc.tolist(),
+            "style": {"big_move": style.big, "overshoot_m": style.overshoot},
+        }
+        frames = {"human": hf, "robot": rf, "object": placement.frame}
+        return Demonstration(human, robot, frames, D.gripper_schedule(rev["robot_grasp"], None),
+                             human_path.duration, meta)
+
+    def predicates(self, demo: Demonstration) -> dict[str, Predicate]:
+        from sim import predicates as P
+
+        return {"lifted_and_held": lambda ep: P.lifted_and_held(ep, "cup", LIFT_MIN, HOLD_S)}

@@ -1,0 +1,190 @@
+"""Signature (thesis §5.1.4, app. A setup 4): the human points, the robot signs there.
+
+A sheet of paper (A4, fixed) lies in front of the human. The human points to
+a spot on it (the recorded point is the thumb-index point, §5.2; the
+recording ends at the spot); the robot, a pen mounted in its hand, writes a
+fixed cursive signature ("lele": four loops with a lead-in and a tail,
+11 cm long, 1.5-3 cm tall; :func:`signature_local`) centred on that spot and
+oriented with the object frame, then lifts the pen. One position, nine
+demonstrations (the arm's reach, app. A).
+
+Object frame: origin on the paper at the pointed spot (the signature's centre),
+x along the writing direction (left to right as the human reads), yaw = the
+human frame's yaw - 90 deg + U(-0.35, 0.35) rad; spots on a 3 x 3 grid of
+4.5 x 6 cm with 8 mm jitter, all inside the sheet.
+
+Success: ``sim.predicates.trace_matches`` of the pen-tip trace against the
+signature placed at the TRUE spot, mean distance <= 1.0 cm and largest
+distance <= 2.5 cm. Why: the letters are 1.5-3 cm tall and their loops ~2 cm
+wide, so a trace whose mean deviation is below 1 cm keeps every loop in its
+letter (legible, the same name), while tracking noise of a few millimetres
+passes; a signature moved by 1.5 cup radii (4.5 cm, the validity shift) lies
+beside its place (mean deviation ~4.5 cm) and must fail.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scenarios import demos as D
+from scenarios.tasks.base import Predicate, ViaPointTask, register
+from tpinfer import Demonstration
+
+#: Trace tolerances of the success predicate, in [m] (see the module docstring).
+TRACE_MEAN_TOL = 0.010
+TRACE_MAX_TOL = 0.025
+#: Writing speed (mean over the signature), in [m/s].
+WRITE_SPEED = 0.035
+#: The human's pointing finger stops this far above the paper, in [m].
+POINT_HEIGHT = 0.012
+#: Pen lift between the approach and the writing, in [m].
+PEN_LIFT = 0.04
+#: The pen tip's target height above the paper surface, in [m]: the tip's contact is detected
+#: within 2 mm (assets/pen.xml margin), so 1 mm above the sheet draws without pressing.
+PEN_DEPTH = 0.001
+HUMAN_NEUTRAL = (0.10, -0.12, 0.16)
+ROBOT_NEUTRAL = D.robot_neutral(None)
+#: Paper centre in the human frame (depth, lateral), in [m].
+PAPER_CENTRE = (0.23, 0.0)
+
+SIGNATURE_SETUP = D.Setup(
+    "position 1", human_xy=(0.0, -0.35), human_yaw=0.5 * np.pi, robot_xy=(0.0, 0.35), robot_yaw=-0.5 * np.pi,
+    region=PAPER_CENTRE, spacing=(0.045, 0.06), jitter=0.008, robot_cup=(0.28, 0.24),
+)
+
+
+def signature_local(n: int = 400) -> np.ndarray:
+    """The signature as an (n, 3) polyline in the object frame (z = 0), centred on the origin, in [m].
+
+    Four cursive loops of alternating height (``l e l e``): a prolate cycloid
+    ``x = a u - b sin u``, ``y = c(u) (1 - cos u) / 2`` with a lead-in stroke and
+    an upward tail.
+    """
+    loops = 4
+    u = np.linspace(0.0, 2.0 * np.pi * loops, n - 60)
+    a, b = 0.0036, 0.0075
+    heights = np.array([0.030, 0.016, 0.030, 0.016])
+    k = np.clip((u / (2.0 * np.pi)).astype(int), 0, loops - 1)
+    c = heights[k]
+    x = a * u - b * np.sin(u)
+    y = c * (1.0 - np.cos(u)) / 2.0
+    lead_t = np.linspace(0.0, 1.0, 30, endpoint=False)
+    lead = np.stack([-0.015 + 0.015 * lead_t, -0.004 + 0.004 * lead_t**2], axis=1)
+    tail_t = np.linspace(0.0, 1.0, 31)[1:]
+    tail = np.stack([x[-1] + 0.016 * tail_t, y[-1] + 0.012 * tail_t**1.5], axis=1)
+    xy = np.vstack([lead, np.stack([x, y], axis=1), tail])
+    xy -= 0.5 * (xy.min(axis=0) + xy.max(axis=0))
+    return np.hstack([xy, np.zeros((xy.shape[0], 1))])
+
+
+def paper_surface_z() -> float:
+    """World height of the paper's top surface, in [m]."""
+    return D.TABLE_Z + D.PAPER_THICKNESS
+
+
+def signature_world(demo_or_frame) -> np.ndarray:
+    """The signature placed at an object frame (or a demonstration's), on the paper, world (K, 3)."""
+    fr = demo_or_frame.frame("object") if isinstance(demo_or_frame, Demonstration) else demo_or_frame
+    pts = fr.apply(signature_local())
+    pts[:, 2] = paper_surface_z()
+    return pts
+
+
+@register
+class Signature(ViaPointTask):
+    """Sign at the spot the human points to."""
+
+    name = "signature"
+    n_positions = 1
+    setups = (SIGNATURE_SETUP,)
+    cup_radius = D.CUP.radius
+    tool = "pen"
+    yaw_offset = -0.5 * np.pi
+    yaw_spread = 0.35
+
+    def make_demo(self, setup: D.Setup, placement: D.Placement, k: int, rng: np.random.Generator,
+                  var: D.Variability) -> Demonstration:
+        up = np.array([0.0, 0.0, 1.0])
+        hf, rf, of = setup.human_frame, setup.robot_frame, placement.frame
+        style = D.Style.draw(var, rng)
+        spot = np.array([placement.b[0], placement.b[1], paper_surface_z()])
+
+        N = hf.apply(HUMAN_NEUTRAL)
+        E = spot + up * POINT_HEIGHT
+        length = float(np.hypot(*(E - N)[:2]))
+        human_path = D.MinJerkPath([
+            D.Via(N, stop=True, dwell=0.2),
+            D.Via(D.bulge_point(N, E, 0.45, 0.03 + 0.5 * style.overshoot, style.bulge_for(length, var))),
+            D.Via(E + up * 0.025),
+            D.Via(E, stop=True, dwell=0.2, tag="human_point"),
+        ], speed=style.speed, t_min=0.35)
+        human = D.record(human_path, rng, var)
+
+        sig = signature_world(of)
+        sig[:, 2] += PEN_DEPTH
+        write = D.PolylinePath(sig, sig_len_time(sig, style.robot_speed / D.Variability().robot_speed))
+        write.events = {"robot_write": 0.0}
+        R = rf.apply(ROBOT_NEUTRAL)
+        approach = D.MinJerkPath([
+            D.Via(R, stop=True, dwell=0.2),
+            D.Via(sig[0] + up * PEN_LIFT, stop=True, tag="robot_above"),
+            D.Via(sig[0], stop=True, dwell=0.3, tag="robot_pen_down", time=0.8),
+        ], speed=style.robot_speed, t_min=0.5)
+        lift = D.MinJerkPath([D.Via(sig[-1], stop=True, tag="robot_write_end"),
+                              D.Via(sig[-1] + up * PEN_LIFT, stop=True, tag="robot_pen_up", time=0.7)],
+                             speed=style.robot_speed)
+        robot_path = D.ChainPath([approach, write, lift])
+        robot = D.record(robot_path, None, var)
+
+        self._check_paper(setup, of, k)
+        D.check_human_reach(setup, E, f"signature spot {k}")
+        D.check_reach(setup, sig, f"the signature of demonstration {k}", target=True)
+        D.check_reach(setup, robot, f"the robot movement of demonstration {k}")
+
+        hev, rev = human_path.fractions(), robot_path.fractions()
+        events = {key: val for key, val in hev.items() if key.startswith("human_")}
+        events.update({key: val for key, val in rev.items() if key.startswith("robot_")})
+        paper = hf.apply([*PAPER_CENTRE, 0.0])
+        meta = {
+            "robot_duration": robot_path.duration,
+            "events": events,
+            "carries": [],
+            "objects": [{"name": "paper", "kind": "paper", "pos": paper.tolist(),
+                         "yaw": float(setup.human_yaw - 0.5 * np.pi), "fixed": True}],
+            "placements": {"paper": paper.tolist(), "spot": spot.tolist()},
+            "task_point": D.step_of(rev["robot_write"]),
+            "shift_window": [0.0, rev["robot_above"], 1.0, 1.0],
+            "site": "tool",
+            "held_offset": [0.0, 0.0, 0.0],
+            "style": {"big_move": style.big, "overshoot_m": style.overshoot},
+        }
+        frames = {"human": hf, "robot": rf, "object": of}
+        return Demonstration(human, robot, frames, np.zeros(human.shape[0]), human_path.duration, meta)
+
+    def _check_paper(self, setup: D.Setup, of, k: int, margin: float = 0.01) -> None:
+        """The signature must lie on the sheet (with ``margin`` [m])."""
+        paper = setup.human_frame.apply([*PAPER_CENTRE, 0.0])
+        rot = D.Placement(tuple(paper), setup.human_yaw - 0.5 * np.pi).frame
+        local = rot.apply_inverse(of.apply(signature_local()))
+        hx, hy = 0.5 * D.PAPER_SIZE[0] - margin, 0.5 * D.PAPER_SIZE[1] - margin
+        if np.abs(local[:, 0]).max() > hx or np.abs(local[:, 1]).max() > hy:
+            raise D.UnreachableSetupError(
+                f"{setup.name}: the signature of spot {k} runs off the {D.PAPER_SIZE[0]} x {D.PAPER_SIZE[1]} m "
+                "paper; move the signature spots (region/spacing) towards the paper centre"
+            )
+
+    def markers(self, demo: Demonstration) -> dict[str, np.ndarray]:
+        return {"signature": signature_world(demo)}
+
+    def predicates(self, demo: Demonstration) -> dict[str, Predicate]:
+        from sim import predicates as P
+
+        reference = signature_world(demo)
+        return {"signature": lambda ep: P.trace_matches(ep, reference, mean_tol=TRACE_MEAN_TOL,
+                                                        max_tol=TRACE_MAX_TOL)}
+
+
+def sig_len_time(sig: np.ndarray, speed_factor: float) -> float:
+    """Writing time of a signature polyline at :data:`WRITE_SPEED` times ``speed_factor``, in [s]."""
+    length = float(np.linalg.norm(np.diff(sig, axis=0), axis=1).sum())
+    return length / (WRITE_SPEED * speed_factor)

@@ -1,0 +1,149 @@
+"""Tower (thesis §5.1.2, app. A setup 2): the robot bridges two cups with a third.
+
+The human, starting from a neutral hand pose, takes a cup from their right
+and one from their left and puts them side by side (inverted tapered cups,
+wide end down, 7.5 cm apart centre to centre), then returns the hand to
+neutral; the recorded point is the carried cup's centre (the hand point while
+not carrying). The robot picks a third cup (the solid cup, r 3 cm) near its
+base, puts it on top of both (its base across the two narrow tops), opens,
+retreats and returns to neutral. Task point: the placement step, in the middle of the
+robot's movement. Success: the third cup bridges both cups
+(``sim.predicates.bridging``, which includes standing upright).
+
+Object frame: origin on the table top midway between the two cups, x along
+their line (from the cup on the human's right to the one on their left),
+yaw = the human frame's yaw + 90 deg + U(-0.6, 0.6) rad: the cups' orientation
+varies between demonstrations as in the thesis (§6.5). Extra frames ``cup1``
+and ``cup2`` sit at the two cups with the object frame's orientation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scenarios import demos as D
+from scenarios.tasks.base import Predicate, ViaPointTask, register
+from tpinfer import Demonstration, Frame
+
+#: Centre-to-centre distance of the two base cups, in [m].
+CUP_SPACING = 0.075
+#: The human releases each cup this far above the table, in [m].
+RELEASE_CLEARANCE = 0.003
+#: The robot releases the top cup this far above the base cups' tops, in [m].
+PLACE_CLEARANCE = 0.004
+#: Neutral points in the human and robot frames, in [m].
+HUMAN_NEUTRAL = (0.12, 0.0, 0.14)
+ROBOT_NEUTRAL = D.robot_neutral(D.CUP)
+
+
+@register
+class Tower(ViaPointTask):
+    """Build a tower of three tapered cups with the human."""
+
+    name = "tower"
+    n_positions = 5
+    setups = D.DEFAULT_SETUPS
+    cup_radius = D.CUP.radius
+    yaw_offset = 0.5 * np.pi
+    yaw_spread = 0.6
+
+    def make_demo(self, setup: D.Setup, placement: D.Placement, k: int, rng: np.random.Generator,
+                  var: D.Variability) -> Demonstration:
+        cup = D.TAPERED_CUP
+        up = np.array([0.0, 0.0, 1.0])
+        hf, rf, of = setup.human_frame, setup.robot_frame, placement.frame
+        style = D.Style.draw(var, rng)
+        style2 = D.Style.draw(var, rng)
+
+        starts = []
+        for spot in setup.human_cups[:2]:
+            local = np.array([*spot, 0.0])
+            local[:2] += rng.uniform(-var.start_jitter, var.start_jitter, 2)
+            starts.append(hf.apply(local))
+        places = [of.apply([-0.5 * CUP_SPACING, 0.0, 0.0]), of.apply([0.5 * CUP_SPACING, 0.0, 0.0])]
+        # the cup from the human's right (lower local y) goes to the place on their right
+        loc_y = [hf.apply_inverse(p)[1] for p in places]
+        if loc_y[0] > loc_y[1]:
+            places = places[::-1]
+
+        N = hf.apply(HUMAN_NEUTRAL)
+        vias = [D.Via(N, stop=True, dwell=0.2)]
+        for i, (s_bottom, p_bottom, st) in enumerate(zip(starts, places, (style, style2), strict=True), start=1):
+            S = s_bottom + up * cup.centre
+            P = p_bottom + up * (cup.centre + RELEASE_CLEARANCE)
+            length = float(np.hypot(*(P - S)[:2]))
+            peak = D.bulge_point(S, P, 0.3 + 0.15 * rng.uniform(), var.lift + st.overshoot,
+                                 st.bulge_for(length, var))
+            vias += [
+                D.Via(S + up * 0.04),
+                D.Via(S, stop=True, dwell=0.15, tag=f"human_grasp{i}"),
+                D.Via(peak),
+                D.Via(P + up * 0.03),
+                D.Via(P, stop=True, dwell=0.1, tag=f"human_release{i}"),
+                D.Via(P + up * 0.06, stop=True, time=0.3),
+            ]
+        vias += [D.Via(N, stop=True, dwell=0.1, tag="human_neutral")]
+        human_path = D.MinJerkPath(vias, speed=1.3 * style.speed, t_min=0.25)  # a practised, quicker movement
+        human = D.record(human_path, rng, var)
+
+        top = D.CUP
+        c_bottom = rf.apply([*setup.robot_cup, 0.0])
+        C = c_bottom + up * top.centre
+        Q = np.asarray(placement.b) + up * (cup.height + top.centre + PLACE_CLEARANCE)
+        R = rf.apply(ROBOT_NEUTRAL)
+        lift = C.copy()
+        lift[2] = D.TABLE_Z + cup.height + top.height + 0.04
+        pre_place = Q + up * 0.06
+        robot_path = D.MinJerkPath([
+            D.Via(R, stop=True, dwell=0.2),
+            D.Via(C + up * 0.07, stop=True, tag="robot_pregrasp"),
+            D.Via(C, stop=True, dwell=1.2, tag="robot_grasp", time=0.9),
+            D.Via(lift, stop=True, tag="robot_lifted", time=1.0),
+            D.Via(D.bulge_point(lift, pre_place, 0.5, 0.02 + 0.1 * style.arc, 0.2 * style.arc)),
+            D.Via(pre_place, stop=True, tag="robot_preplace"),
+            D.Via(Q, stop=True, dwell=0.8, tag="robot_release", time=1.0),
+            D.Via(Q + up * 0.08, stop=True, tag="robot_retreat", time=0.8),
+            D.Via(R, stop=True, dwell=0.1, tag="robot_neutral"),
+        ], speed=style.robot_speed, t_min=0.5)
+        robot = D.record(robot_path, None, var)
+
+        for i, (s, p) in enumerate(zip(starts, places, strict=True), start=1):
+            D.check_on_table(s, f"the human's cup {i} start", setup)
+            D.check_on_table(p, f"tower placement {k} (cup {i})", setup)
+            D.check_human_reach(setup, p, f"tower placement {k} (cup {i})")
+        D.check_on_table(c_bottom, "the robot's cup spot", setup)
+        D.check_reach(setup, C, "the robot's cup spot", target=True)
+        D.check_reach(setup, Q, f"tower placement {k}", target=True)
+        D.check_reach(setup, robot, f"the robot movement of demonstration {k}")
+
+        hev, rev = human_path.fractions(), robot_path.fractions()
+        events = {key: val for key, val in hev.items() if key.startswith("human_")}
+        events.update({key: val for key, val in rev.items() if key.startswith("robot_")})
+        meta = {
+            "robot_duration": robot_path.duration,
+            "events": events,
+            "carries": [{"obj": f"cup{i}", "grasp": hev[f"human_grasp{i}"], "release": hev[f"human_release{i}"]}
+                        for i in (1, 2)],
+            "objects": [
+                {"name": "cup1", "kind": "tapered_cup", "pos": starts[0].tolist(), "yaw": 0.0, "inverted": True},
+                {"name": "cup2", "kind": "tapered_cup", "pos": starts[1].tolist(), "yaw": 0.0, "inverted": True},
+                {"name": "cup_r", "kind": "cup", "pos": c_bottom.tolist(), "yaw": 0.0},
+            ],
+            "placements": {"cup1": places[0].tolist(), "cup2": places[1].tolist(),
+                           "cup_r": (np.asarray(placement.b) + up * cup.height).tolist()},
+            "task_point": D.step_of(rev["robot_release"]),
+            "shift_window": [rev["robot_lifted"], rev["robot_preplace"], rev["robot_retreat"],
+                             rev["robot_neutral"]],
+            "site": "held",
+            "held_offset": list(D.held_offset(top)),
+            "style": {"big_move": style.big or style2.big, "overshoot_m": max(style.overshoot, style2.overshoot)},
+        }
+        frames = {"human": hf, "robot": rf, "object": of,
+                  "cup1": Frame(of.A, places[0]), "cup2": Frame(of.A, places[1])}
+        return Demonstration(human, robot, frames, D.gripper_schedule(rev["robot_grasp"], rev["robot_release"]),
+                             human_path.duration, meta)
+
+    def predicates(self, demo: Demonstration) -> dict[str, Predicate]:
+        from sim import predicates as P
+
+        return {"bridging": lambda ep: P.bridging(ep, "cup_r", "cup1", "cup2")}
