@@ -2,9 +2,7 @@
      World origin on the floor under the table centre; x along the table's 1.4 m side, y across, z up. -->
 <mujoco model="tpinfer_scene">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10">
-    <flag multiccd="enable"/>
-  </option>
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"/>
   <visual>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5" specular="0 0 0"/>
     <global offwidth="1280" offheight="960"/>

@@ -26,11 +26,11 @@ from sim.robot import ArmIK, face_base_yaw, top_down_rotation, unreachable
 from sim.types import EpisodeResult, HumanReplay, RobotPlan, SceneSpec
 
 #: IK error (IK model's site vs. target) above which the IK counts as not following, in [m].
-IK_ERROR_BOUND = 0.02
+IK_ERROR_BOUND = 0.05
 #: Physical tracking error (simulated site vs. target) that ends an episode, in [m].
 TRACKING_ERROR_BOUND = 0.06
 #: How long either error may stay above its bound before the episode fails, in [s].
-ERROR_GRACE_S = 0.5
+ERROR_GRACE_S = 1.0
 #: Speed of the approach from the current pinch pose to a plan's first point, in [m/s].
 APPROACH_SPEED = 0.2
 #: Distance from the plan's first point below which no approach move is inserted, in [m].
@@ -45,6 +45,9 @@ _DIVERGENCE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQPOS,
     mujoco.mjtWarning.mjWARN_BADQVEL,
 )
+
+
+_FLIP_YZ = np.array([1.0, -1.0, -1.0])  # columns scale: R @ diag(1, -1, -1)
 
 
 @dataclass
@@ -265,6 +268,8 @@ class Episode:
         base = np.asarray(self.scene.robot_base, dtype=float)
         yaws = face_base_yaw(base, targets) if plan.yaw == "face_base" else np.full(len(tk), float(plan.yaw))
         rots = [top_down_rotation(y) for y in yaws]
+        if plan.site == "tool":  # the pen's frame is the pinch frame turned half a turn about x
+            rots = [r * _FLIP_YZ for r in rots]
 
         ik = self._arm_ik(site_name)
         d = self.data

@@ -12,15 +12,17 @@ real finger contacts hold objects.
 
 from __future__ import annotations
 
+import functools
 import math
 
+import daqp
 import mink
 import mujoco
 import numpy as np
 from dm_control import mjcf
 
 from sim import scene as _scene
-from sim.types import SceneSpec
+from sim.types import RobotPlan, SceneSpec
 
 #: Joint velocity limit of the IK, in [rad/s] (DESIGN.md).
 IK_VELOCITY_LIMIT = 0.8
@@ -28,6 +30,13 @@ IK_VELOCITY_LIMIT = 0.8
 FRAME_POSITION_COST = 1.0
 FRAME_ORIENTATION_COST = 0.5
 POSTURE_COST = 1e-2
+#: Levenberg-Marquardt damping of the IK QP (as passed to mink.solve_ik).
+IK_DAMPING = 1e-3
+#: Time for the fingers to close on an object / to open, in [s] (DESIGN.md).
+GRIPPER_CLOSE_S = 1.2
+GRIPPER_OPEN_S = 0.8
+#: Pre-grasp height above the grasp point, in [m] (DESIGN.md).
+PREGRASP_HEIGHT = 0.07
 #: Height of the shoulder (joint 2 axis) above the base, in [m].
 SHOULDER_HEIGHT = 0.2755
 #: Largest distance from the shoulder to a pinch target the controller accepts, in [m].
@@ -57,14 +66,23 @@ def face_base_yaw(base: np.ndarray, targets: np.ndarray) -> np.ndarray:
     return np.unwrap(np.arctan2(d[:, 1], d[:, 0]) + math.pi / 2)
 
 
-def build_ik_model(scene: SceneSpec) -> mujoco.MjModel:
-    """A kinematic model of the Jaco alone (with its tool) at the scene's base pose."""
+@functools.lru_cache(maxsize=16)
+def _ik_model_cached(base: tuple[float, float, float], yaw: float, tool: str | None) -> mujoco.MjModel:
     root = mjcf.RootElement(model="jaco_ik")
-    frame = root.attach(_scene._build_robot(scene.tool))
-    frame.pos = scene.robot_base
-    frame.quat = _scene.yaw_quat(scene.robot_yaw)
+    frame = root.attach(_scene._build_robot(tool, kinematic=True))
+    frame.pos = base
+    frame.quat = _scene.yaw_quat(yaw)
     spec = mujoco.MjSpec.from_string(root.to_xml_string(), assets=root.get_assets())
     return spec.compile()
+
+
+def build_ik_model(scene: SceneSpec) -> mujoco.MjModel:
+    """A kinematic model of the Jaco arm alone (6 joints; hand, fingers and tool rigid) at the scene's base pose.
+
+    Cached per (base, yaw, tool); the model is only read (each :class:`ArmIK` has its own data).
+    """
+    base = tuple(float(v) for v in scene.robot_base)
+    return _ik_model_cached(base, float(scene.robot_yaw), scene.tool)
 
 
 class ArmIK:
@@ -84,8 +102,6 @@ class ArmIK:
         q = self.model.qpos0.copy()
         self._arm_qadr = np.array([self.model.joint(n).qposadr[0] for n in _scene.ARM_JOINTS])
         q[self._arm_qadr] = q_arm
-        for n in _scene.FINGER_JOINTS:
-            q[self.model.joint(n).qposadr[0]] = _scene.FINGER_HOME
         self.configuration = mink.Configuration(self.model, q)
         self.frame_task = mink.FrameTask(
             frame_name=site,
@@ -107,6 +123,7 @@ class ArmIK:
         self._arm_vadr = np.array([self.model.joint(n).dofadr[0] for n in _scene.ARM_JOINTS])
         #: last IK velocity (nv,), in [rad/s]
         self.velocity = np.zeros(self.model.nv)
+        self._bl = np.zeros(0)
 
     @property
     def qdot_arm(self) -> np.ndarray:
@@ -125,14 +142,27 @@ class ArmIK:
     def step(self, pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
         """One IK step toward the site pose (``pos`` [m], ``rot`` (3, 3)); returns the (6,) servo targets.
 
+        The QP is mink's (:func:`mink.build_ik`), solved with daqp directly (what
+        :func:`mink.solve_ik` does, minus its per-call limit check and the
+        qpsolvers wrapper, which cost more than the solve).
+
         Raises:
             mink.NoSolutionFound: the QP has no solution (the caller turns it into a failure).
         """
         self.frame_task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rot), pos))
-        vel = mink.solve_ik(self.configuration, self.tasks, self.dt, solver="daqp", damping=1e-3, limits=self.limits)
+        problem = mink.build_ik(self.configuration, self.tasks, self.dt, IK_DAMPING, self.limits)
+        x, _, exitflag, _ = daqp.solve(problem.P, problem.q, problem.G, problem.h, self._blower(problem.h.size))
+        if exitflag < 1:
+            raise mink.NoSolutionFound("daqp")
+        vel = np.asarray(x) / self.dt
         self.configuration.integrate_inplace(vel, self.dt)
         self.velocity = vel
         return self.q_arm
+
+    def _blower(self, n: int) -> np.ndarray:
+        if self._bl.size != n:
+            self._bl = np.full(n, -1e30)
+        return self._bl
 
 
 def shoulder_position(scene: SceneSpec) -> np.ndarray:
@@ -163,8 +193,89 @@ def unreachable(scene: SceneSpec, targets: np.ndarray, times: np.ndarray) -> str
     return None
 
 
+def _min_jerk(s: np.ndarray) -> np.ndarray:
+    """Minimum-jerk time scaling 10 s^3 - 15 s^4 + 6 s^5 of s in [0, 1]."""
+    return s**3 * (10 - 15 * s + 6 * s * s)
+
+
+def waypoint_plan(
+    waypoints: list[tuple[np.ndarray, float]],
+    start: np.ndarray,
+    *,
+    speed: float = 0.2,
+    rate_hz: float = 50.0,
+    min_segment_s: float = 0.3,
+    site: str = "held",
+) -> RobotPlan:
+    """A smooth plan through waypoints: minimum-jerk straight segments at about ``speed`` [m/s].
+
+    Args:
+        waypoints: ``(point, gripper)`` pairs in order; a repeated point holds still (for the
+            fingers to close or open: 1.2 s and 0.8 s are added for a change of ``gripper``).
+        start: the first point of the plan (e.g. the tracked point at home), in [m].
+        speed: nominal speed of a segment, in [m/s].
+        rate_hz: sample rate of the plan, in [Hz].
+        min_segment_s: shortest duration of a segment, in [s].
+        site: the plan's tracked point (see :class:`sim.types.RobotPlan`).
+    """
+    pts = [np.asarray(start, dtype=float)]
+    grip = [float(waypoints[0][1]) if waypoints else 0.0]
+    times = [0.0]
+    for p, g in waypoints:
+        p = np.asarray(p, dtype=float)
+        d = float(np.linalg.norm(p - pts[-1]))
+        dur = max(min_segment_s, d / speed)
+        if g != grip[-1]:
+            dur = max(dur, GRIPPER_CLOSE_S if g >= 0.5 else GRIPPER_OPEN_S)
+        n = max(2, math.ceil(dur * rate_hz))
+        s = _min_jerk(np.arange(1, n + 1) / n)
+        seg = pts[-1][None] + s[:, None] * (p - pts[-1])[None]
+        t0 = times[-1]
+        for i in range(n):
+            pts.append(seg[i])
+            grip.append(float(g))
+            times.append(t0 + dur * (i + 1) / n)
+    return RobotPlan(times=np.asarray(times), points=np.asarray(pts), gripper=np.asarray(grip), site=site)
+
+
+def pick_place_plan(
+    start: np.ndarray,
+    pick: np.ndarray,
+    place: np.ndarray,
+    *,
+    pregrasp: float = PREGRASP_HEIGHT,
+    carry_height: float = 0.12,
+    release: bool = True,
+    retreat: float = 0.10,
+    speed: float = 0.12,
+) -> RobotPlan:
+    """A top-down pick-and-place of a held object's centre (``site="held"``).
+
+    From ``start`` to ``pregrasp`` above ``pick``, down, close the fingers, up to
+    ``carry_height`` above the higher of pick/place, over ``place``, down, open
+    (if ``release``) and retreat ``retreat`` up. All points in [m] (object centres).
+    """
+    pick = np.asarray(pick, dtype=float)
+    place = np.asarray(place, dtype=float)
+    up = np.array([0.0, 0.0, 1.0])
+    z_carry = max(pick[2], place[2]) + carry_height
+    wps = [
+        (pick + pregrasp * up, 0.0),
+        (pick, 0.0),
+        (pick, 1.0),
+        (np.array([pick[0], pick[1], z_carry]), 1.0),
+        (np.array([place[0], place[1], z_carry]), 1.0),
+        (place, 1.0),
+    ]
+    if release:
+        wps += [(place, 0.0), (place + retreat * up, 0.0)]
+    return waypoint_plan(wps, start, speed=speed)
+
+
 __all__ = [
     "ArmIK",
+    "pick_place_plan",
+    "waypoint_plan",
     "REACH",
     "build_ik_model",
     "face_base_yaw",

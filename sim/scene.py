@@ -22,16 +22,19 @@ is the mocap body ``human_hand``; the robot's names start with ``jaco_arm/``
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
-import mujoco
-import numpy as np
-from dm_control import mjcf
-from dm_control.entities.manipulators.kinova import jaco_arm, jaco_hand
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless by default; dm_control picks its GL backend at import
 
-from assets import asset_path
-from sim.errors import SimError
-from sim.types import OBJECT_KINDS, ObjectSpec, SceneSpec
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+from dm_control import mjcf  # noqa: E402
+from dm_control.entities.manipulators.kinova import jaco_arm, jaco_hand  # noqa: E402
+
+from assets import asset_path  # noqa: E402
+from sim.errors import SimError  # noqa: E402
+from sim.types import OBJECT_KINDS, ObjectSpec, SceneSpec  # noqa: E402
 
 #: Height of the table top above the floor, in [m] (appendix A).
 TABLE_TOP_Z = 0.75
@@ -182,8 +185,11 @@ def validate_scene(scene: SceneSpec) -> None:
             raise SimError(f"object {obj.name!r}: pos must be 3 finite numbers in [m] and yaw finite, got {obj.pos!r}")
 
 
-def _build_robot(tool: str | None) -> mjcf.RootElement:
-    """The Jaco arm + hand with position servos, gravity compensation and an optional mounted pen."""
+def _build_robot(tool: str | None, kinematic: bool = False) -> mjcf.RootElement:
+    """The Jaco arm + hand with position servos, gravity compensation and an optional mounted pen.
+
+    ``kinematic=True`` gives the IK's copy: the finger joints and all actuators removed.
+    """
     arm = jaco_arm.JacoArm()
     hand = jaco_hand.JacoHand()
     pinch = hand.pinch_site
@@ -212,6 +218,9 @@ def _build_robot(tool: str | None) -> mjcf.RootElement:
         act.remove()
     for act, joint in zip(hand.actuators, hand.joints, strict=True):
         act.remove()
+        if kinematic:
+            joint.remove()
+            continue
         hand.mjcf_model.actuator.add(
             "position",
             name=joint.name,
@@ -222,6 +231,8 @@ def _build_robot(tool: str | None) -> mjcf.RootElement:
             forcerange=[-FINGER_MAX_TORQUE, FINGER_MAX_TORQUE],
         )
     for joint, kp in zip(arm.joints, ARM_KP, strict=True):
+        if kinematic:
+            break
         arm.mjcf_model.actuator.add("position", name=f"servo_{joint.name}", joint=joint, kp=kp, dampratio=1.0)
     arm.attach(hand, arm.wrist_site)
     return arm.mjcf_model
