@@ -244,7 +244,7 @@ def run_sweep(
     wanted = {s.key: s for s in specs}
     done = {result_key(r): r for r in load_results(path, repair=True) if result_key(r) in wanted}
     todo = [s for s in specs if s.key not in done]
-    n_workers = max(1, min(workers or os.cpu_count() or 1, max(len(todo), 1)))
+    n_workers = max(1, min(workers or available_cores(), max(len(todo), 1)))
     bar = _progress(len(wanted), len(done), progress)
     try:
         with ResultsWriter(path) as writer:
@@ -261,6 +261,14 @@ def run_sweep(
     finally:
         bar.close()
     return [done[s.key] for s in specs if s.key in done]
+
+
+def available_cores() -> int:
+    """CPU cores this process may run on (its affinity mask where the OS has one)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # macOS, Windows
+        return max(1, os.cpu_count() or 1)
 
 
 def run_one(spec: EpisodeSpec, fn: EpisodeFn) -> dict[str, Any]:

@@ -189,3 +189,22 @@ def test_ray_executor_runs_the_same_episodes(tmp_path):
         ray.shutdown()
     assert len(remote) == 2
     assert _strip(local) == _strip(remote)
+
+
+def blas_probe(task, position, demo, method, protocol_name, seed):
+    """Reports the BLAS / OpenMP thread settings seen inside the worker."""
+    from threadpoolctl import threadpool_info
+
+    return {"omp_env": os.environ.get("OMP_NUM_THREADS"), "openblas_env": os.environ.get("OPENBLAS_NUM_THREADS"),
+            "threads": sorted({p["num_threads"] for p in threadpool_info()}), "failure": None, "success": True}
+
+
+def test_workers_pin_blas_to_one_thread(tmp_path, monkeypatch):
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    res = run_sweep(_specs(n_demos=1, methods=("tp",)), tmp_path, workers=2, progress=False, episode_fn=blas_probe)
+    assert len(res) == 2
+    for r in res:
+        assert r["omp_env"] == "1" and r["openblas_env"] == "1"
+        assert r["threads"] in ([1], []), r["threads"]
+    assert "OMP_NUM_THREADS" not in os.environ  # the parent's environment is restored
