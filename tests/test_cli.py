@@ -190,3 +190,20 @@ def test_real_eval_on_two_workers(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["tasks"]["cuppile"]["oracle"]["test2"]["success_rate"] == 1.0
     assert "| cuppile | oracle | n/a | 1.00 (1/1) |" in (out / "report.md").read_text()
+
+
+def test_bench_prints_the_merged_figures(capsys, monkeypatch):
+    import scenarios.bench
+
+    seen = {}
+
+    def fake_bench(quick=False):
+        seen["quick"] = quick
+        return {"tp_fit_ms": 1.5, "physics_step_us": 20.0}
+
+    monkeypatch.setattr(scenarios.bench, "run_bench", fake_bench)
+    assert main(["bench", "--json", "--quick"]) == 0
+    assert json.loads(capsys.readouterr().out) == {"tp_fit_ms": 1.5, "physics_step_us": 20.0}
+    assert seen["quick"] is True
+    assert main(["bench"]) == 0
+    assert "tp_fit_ms        1.5" in capsys.readouterr().out
