@@ -256,7 +256,11 @@ def resting_on(
     max_tilt: float = MAX_TILT,
     require_off_table: bool = True,
 ) -> bool:
-    """True when ``top`` rests on ``bottom``.
+    """True when ``top`` rests on ``bottom`` (the cup pile's success).
+
+    The thesis (§6.1.4) could only guess this from the end-position error
+    (under 1 cm succeeds, over 2 cm fails for a cup of radius 2.5 cm); here
+    the settled physics decides.
 
     All of: ``top`` touches ``bottom``; the horizontal offset of their centres
     is at most ``max_offset`` [m] (default: the footprint radius of
@@ -433,11 +437,11 @@ def _segments(runs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(starts), np.concatenate(ends)
 
 
-def trace_error(
-    trace: Any, reference: Any, contact: Any = None, *, step: float = TRACE_STEP
-) -> dict[str, float]:
+def trace_error(trace: Any, reference: Any, contact: Any = None, *, step: float = TRACE_STEP) -> dict[str, float]:
     """Symmetric distances between a drawn tool-tip path and a reference polyline, in [m].
 
+    The thesis (§6.4) scored the signature by the trajectory RMSE and judged
+    its shape from a plot (Fig. 6.15); this measures the ink actually drawn.
     Only the samples of ``trace`` in contact with the paper count; a pen lift
     splits the trace into separate strokes (no line is drawn across it). Both
     the strokes and the reference are resampled every ``step`` [m] so that
@@ -475,8 +479,9 @@ def trace_error(
     out = {"contact_fraction": n_contact / len(tr) if len(tr) else 0.0, "n_contact": float(n_contact)}
     if n_contact == 0:
         inf = float("inf")
-        out.update(trace_to_ref_mean=inf, trace_to_ref_max=inf, ref_to_trace_mean=inf, ref_to_trace_max=inf,
-                   mean=inf, max=inf)
+        out.update(
+            trace_to_ref_mean=inf, trace_to_ref_max=inf, ref_to_trace_mean=inf, ref_to_trace_max=inf, mean=inf, max=inf
+        )
         return out
     # Contiguous runs of contact samples are the drawn strokes.
     edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
@@ -496,9 +501,7 @@ def trace_error(
     return out
 
 
-def trace_matches(
-    ep: Any, reference: Any, *, mean_tol: float = TRACE_MEAN_TOL, max_tol: float = TRACE_MAX_TOL
-) -> bool:
+def trace_matches(ep: Any, reference: Any, *, mean_tol: float = TRACE_MEAN_TOL, max_tol: float = TRACE_MAX_TOL) -> bool:
     """True when the tool's drawn trace (``ep.tool_trace``, ``ep.tool_contact``) matches ``reference``.
 
     The symmetric mean distance (:func:`trace_error`) must be at most
