@@ -442,6 +442,7 @@ def trace_error(trace: Any, reference: Any, contact: Any = None, *, step: float 
 
     The thesis (§6.4) scored the signature by the trajectory RMSE and judged
     its shape from a plot (Fig. 6.15); this measures the ink actually drawn.
+
     Only the samples of ``trace`` in contact with the paper count; a pen lift
     splits the trace into separate strokes (no line is drawn across it). Both
     the strokes and the reference are resampled every ``step`` [m] so that
