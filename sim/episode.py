@@ -470,7 +470,10 @@ def run_episode(
     settle_s: float = 1.0,
     observers: Iterable[tuple[Callable[[Episode], None], float]] = (),
 ) -> EpisodeResult:
-    """Build the scene, replay the human, execute the plan, settle ``settle_s`` [s] and score.
+    """Build the scene, replay the human, settle, execute the plan, settle again and score.
+
+    Both settling phases last ``settle_s`` [s] (the first only after a human replay): the human's
+    object comes to rest before the robot starts, the robot's before the predicates are evaluated.
 
     ``observers`` are ``(fn, hz)`` pairs passed to :meth:`Episode.add_observer`
     (e.g. a video recorder). Physical failures come back in
@@ -482,6 +485,7 @@ def run_episode(
         ep.add_observer(fn, hz)
     if human is not None:
         ep.replay_human(human)
+        ep.settle(settle_s)
     if plan is not None:
         ep.execute(plan)
     ep.settle(settle_s)
