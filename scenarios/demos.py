@@ -624,17 +624,19 @@ def execute_trajectory(task, demo, robot, gripper, seed: int = 0, video: str | N
         from dataclasses import replace
 
         plan = replace(plan, compensate_in_hand=True)
-    observers = []
-    recorder = None
+    observers: list = []
+    video_obs = None
     if video is not None:
-        from sim.render import VideoRecorder
+        from sim.render import VideoObserver
 
-        recorder = VideoRecorder(video, markers={"prediction": np.asarray(plan.points)})
-        observers.append(recorder)
-    res = run_episode(task.scene(demo), human=task.human_replay(demo), plan=plan,
-                      predicates=task.predicates(demo), settle_s=settle_s, observers=tuple(observers))
-    if recorder is not None and hasattr(recorder, "close"):
-        recorder.close()
+        video_obs = VideoObserver(video, polylines={"planned": np.asarray(plan.points)})
+        observers.append((video_obs, video_obs.hz))
+    try:
+        res = run_episode(task.scene(demo), human=task.human_replay(demo), plan=plan,
+                          predicates=task.predicates(demo), settle_s=settle_s, observers=tuple(observers))
+    finally:
+        if video_obs is not None:
+            video_obs.close()
     res.info.setdefault("seed", int(seed))
     return res
 
