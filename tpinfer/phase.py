@@ -8,6 +8,14 @@ anywhere (open-end DTW). The reference step ``j*`` where the cheapest
 alignment ends gives the phase ``j* / (T - 1)`` reached by the observation,
 i.e. the fraction of the full movement that was observed.
 
+Limits (measured with ``scripts/promp_accuracy.py``): DTW on positions can
+only place an observation where the movement moves. A human-like
+(minimum-jerk) movement covers less than 1 % of its amplitude in its last
+10 % of time, so beyond about 80 % observed the phase is poorly determined
+(held-out median error ~0.04 at 70 %, ~0.1 at 90 %; ~0.01-0.02 up to 50 %), and
+a held-out movement that ends short of the mean is matched to an earlier phase.
+On time-scaled copies of the reference itself the estimate is exact to a sample.
+
 The accumulated cost matrix comes from the maintained C implementation of
 ``dtaidistance`` (``dtw_ndim.warping_paths``); the open end is read off its
 last row.

@@ -156,7 +156,8 @@ class InteractionProMP:
     (K, 2·D·B, 2·D·B), ``gripper_`` (T,) training gripper schedule (per-step mean
     thresholded at 0.5, :func:`tpinfer.demonstration.gripper_schedule`),
     ``human_mean_`` (T, D) and ``robot_mean_`` (T, D) training means,
-    ``n_steps_``, ``dim_``.
+    ``responsibilities_`` (N, K) of the training demonstrations,
+    ``n_components_`` (components left non-empty by EM), ``n_steps_``, ``dim_``.
     """
 
     def __init__(
@@ -228,6 +229,7 @@ class InteractionProMP:
         self.n_steps_, self.dim_ = T, D
         self.weights_, self.responsibilities_ = weights, resp
         self.priors_, self.weight_mean_, self.weight_cov_ = priors, means, covs
+        self.n_components_ = len(priors)  # components EM left non-empty (<= n_components)
         self.human_mean_ = np.mean([d.human for d in demos], axis=0)
         self.robot_mean_ = np.mean([d.robot for d in demos], axis=0)
         self.gripper_ = gripper_schedule(demos)
