@@ -208,3 +208,11 @@ def test_bad_inputs_raise_typed_errors(demos):
         model.predict(demos[0].human, known_frames=[1, 2])
     with pytest.raises(TPInferError):
         condition_weights(np.zeros(2), np.eye(2), np.ones((3, 2)), np.zeros(3), 0.0)
+
+
+def test_bench_methods_reports_its_figures():
+    from scenarios.bench_methods import bench_methods
+
+    figs = bench_methods(quick=True)  # raises if the small form and eq 4.2 disagree
+    for key in ("promp_fit_ms", "promp_predict_ms", "dmp_fit_ms", "dmp_predict_ms"):
+        assert np.isfinite(figs[key]) and figs[key] > 0
