@@ -355,9 +355,12 @@ def _run_ray(todo: Sequence[EpisodeSpec], fn: EpisodeFn, workers: int | None) ->
         raise SweepError(
             "--executor ray needs Ray: pip install 'tpinfer-sim[ray]' (or pip install ray)"
         ) from exc
-    if not ray.is_initialized():
+    started = not ray.is_initialized()
+    if started:
+        import logging
+
         ray.init(address=os.environ.get("RAY_ADDRESS"), runtime_env={"env_vars": dict(BLAS_ENV)},
-                 log_to_driver=False)
+                 log_to_driver=False, logging_level=logging.WARNING)
     remote = ray.remote(num_cpus=1)(run_one)
     limit = 2 * (workers or max(1, int(ray.cluster_resources().get("CPU", 1))))
     queue = list(todo)
@@ -371,6 +374,8 @@ def _run_ray(todo: Sequence[EpisodeSpec], fn: EpisodeFn, workers: int | None) ->
     finally:
         for ref in inflight:
             ray.cancel(ref, force=True)
+        if started:
+            ray.shutdown()
 
 
 def _progress(total: int, initial: int, enabled: bool):
