@@ -179,8 +179,9 @@ def _make_renderer(model: mujoco.MjModel, width: int, height: int, preset: str, 
 def _as_polyline(name: str, pts: Any) -> np.ndarray:
     p = np.asarray(pts, dtype=float)
     if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 2:
-        raise RenderError(f"polyline {name!r} must be a (K, 3) array of world points in [m] with K >= 2, "
-                          f"got shape {p.shape}")
+        raise RenderError(
+            f"polyline {name!r} must be a (K, 3) array of world points in [m] with K >= 2, got shape {p.shape}"
+        )
     if not np.all(np.isfinite(p)):
         raise RenderError(f"polyline {name!r} holds NaN or inf; pass finite points in [m]")
     return p
@@ -298,8 +299,14 @@ class VideoRecorder:
         try:
             if suffix == ".mp4":
                 return imageio.get_writer(
-                    self.path, format="FFMPEG", mode="I", fps=self.fps, codec="libx264",
-                    pixelformat="yuv420p", macro_block_size=2, ffmpeg_log_level="error",
+                    self.path,
+                    format="FFMPEG",
+                    mode="I",
+                    fps=self.fps,
+                    codec="libx264",
+                    pixelformat="yuv420p",
+                    macro_block_size=2,
+                    ffmpeg_log_level="error",
                     output_params=["-preset", "veryfast"],
                 )
             return imageio.get_writer(self.path, mode="I", duration=1000.0 / self.fps, loop=0)
@@ -326,8 +333,7 @@ class VideoRecorder:
         if self._renderer is None:
             raise RenderError("the recorder is closed; open a new VideoRecorder")
         r = self._renderer
-        mujoco.mjv_updateScene(self.model, data, self._option, None, self._cam,
-                               mujoco.mjtCatBit.mjCAT_ALL, r.scene)
+        mujoco.mjv_updateScene(self.model, data, self._option, None, self._cam, mujoco.mjtCatBit.mjCAT_ALL, r.scene)
         for name, pts in self.polylines.items():
             draw_polyline(r.scene, pts, self._rgba[name], self.line_radius)
         return r.render()
@@ -452,5 +458,15 @@ def render_fps(
         renderer.close()
 
 
-__all__ = ["PRESETS", "PALETTE", "SUFFIXES", "RenderError", "VideoObserver", "VideoRecorder", "camera_names",
-           "draw_polyline", "observer", "render_fps"]
+__all__ = [
+    "PRESETS",
+    "PALETTE",
+    "SUFFIXES",
+    "RenderError",
+    "VideoObserver",
+    "VideoRecorder",
+    "camera_names",
+    "draw_polyline",
+    "observer",
+    "render_fps",
+]

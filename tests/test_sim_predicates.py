@@ -15,16 +15,20 @@ R, H = 0.03, 0.09  # cup radius and height [m] (DESIGN.md)
 TABLE_Z = 0.75
 
 _OPTION = '<option timestep="0.002" cone="elliptic" impratio="10" integrator="implicitfast"/>'
-_CUP_DEFAULT = ('<default><geom friction="1 0.005 0.0001" solref="0.005 1"/>'
-                '<default class="cup"><geom condim="4" mass="0.1"/></default></default>')
+_CUP_DEFAULT = (
+    '<default><geom friction="1 0.005 0.0001" solref="0.005 1"/>'
+    '<default class="cup"><geom condim="4" mass="0.1"/></default></default>'
+)
 
 
 def _cup(name: str, pos, quat=(1, 0, 0, 0)) -> str:
     p = " ".join(f"{v:.6g}" for v in pos)
     q = " ".join(f"{v:.6g}" for v in quat)
-    return (f'<body name="{name}" pos="{p}" quat="{q}"><freejoint/>'
-            f'<geom class="cup" type="cylinder" size="{R} {H / 2}"/>'
-            f'<site name="{name}/center"/></body>')
+    return (
+        f'<body name="{name}" pos="{p}" quat="{q}"><freejoint/>'
+        f'<geom class="cup" type="cylinder" size="{R} {H / 2}"/>'
+        f'<site name="{name}/center"/></body>'
+    )
 
 
 def _scene(bodies: str, extra: str = "") -> mujoco.MjModel:
@@ -46,8 +50,11 @@ class ModelEpisode:
         self.table_geom_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "table_top")
         self.finger_geom_ids = frozenset(g for f in fingers for g in self.geom_ids(f))
         self.robot_geom_ids = self.finger_geom_ids
-        self.objects = [model.body(i).name for i in range(model.nbody) if model.body_jntnum[i] and
-                        model.jnt_type[model.body_jntadr[i]] == mujoco.mjtJoint.mjJNT_FREE]
+        self.objects = [
+            model.body(i).name
+            for i in range(model.nbody)
+            if model.body_jntnum[i] and model.jnt_type[model.body_jntadr[i]] == mujoco.mjtJoint.mjJNT_FREE
+        ]
         self._rec: dict[str, list] = {n: [] for n in self.objects}
         self._t: list[float] = []
         mujoco.mj_forward(model, self.data)
@@ -177,8 +184,10 @@ def _bridge(gap: float) -> ModelEpisode:
     # two supports whose inner edges are `gap` apart; a wide flat plate-cup on top
     z_sup = TABLE_Z + H / 2
     x = R + gap / 2
-    top = (f'<body name="top" pos="0 0 {TABLE_Z + H + 0.02 + 0.003:.6g}"><freejoint/>'
-           '<geom class="cup" type="cylinder" size="0.05 0.02"/><site name="top/center"/></body>')
+    top = (
+        f'<body name="top" pos="0 0 {TABLE_Z + H + 0.02 + 0.003:.6g}"><freejoint/>'
+        '<geom class="cup" type="cylinder" size="0.05 0.02"/><site name="top/center"/></body>'
+    )
     return ModelEpisode(_scene(_cup("left", (-x, 0, z_sup)) + _cup("right", (x, 0, z_sup)) + top)).run(1.0)
 
 
@@ -351,10 +360,14 @@ def _real_stack(offset: float):
     from sim.types import ObjectSpec, SceneSpec
 
     top_z = TABLE_Z + H + 0.003  # released 3 mm above the lower cup's rim
-    scene = SceneSpec(robot_base=(0.0, 0.45, TABLE_Z), robot_yaw=-np.pi / 2, objects=(
-        ObjectSpec("cup_low", "cup", (-0.3, -0.1, TABLE_Z)),
-        ObjectSpec("cup_up", "cup", (-0.3 + offset, -0.1, top_z)),
-    ))
+    scene = SceneSpec(
+        robot_base=(0.0, 0.45, TABLE_Z),
+        robot_yaw=-np.pi / 2,
+        objects=(
+            ObjectSpec("cup_low", "cup", (-0.3, -0.1, TABLE_Z)),
+            ObjectSpec("cup_up", "cup", (-0.3 + offset, -0.1, top_z)),
+        ),
+    )
     ep = episode.Episode(scene)
     ep.settle(1.5)
     return ep
@@ -376,11 +389,15 @@ def _real_tower(spacing: float):
     from sim.types import ObjectSpec, SceneSpec
 
     y = -0.1
-    scene = SceneSpec(robot_base=(0.0, 0.45, TABLE_Z), robot_yaw=-np.pi / 2, objects=(
-        ObjectSpec("left", "tapered_cup", (-spacing / 2, y, TABLE_Z), inverted=True),
-        ObjectSpec("right", "tapered_cup", (spacing / 2, y, TABLE_Z), inverted=True),
-        ObjectSpec("top", "cup", (0.0, y, TABLE_Z + H + 0.003)),
-    ))
+    scene = SceneSpec(
+        robot_base=(0.0, 0.45, TABLE_Z),
+        robot_yaw=-np.pi / 2,
+        objects=(
+            ObjectSpec("left", "tapered_cup", (-spacing / 2, y, TABLE_Z), inverted=True),
+            ObjectSpec("right", "tapered_cup", (spacing / 2, y, TABLE_Z), inverted=True),
+            ObjectSpec("top", "cup", (0.0, y, TABLE_Z + H + 0.003)),
+        ),
+    )
     ep = episode.Episode(scene)
     ep.settle(1.5)
     return ep
@@ -394,3 +411,36 @@ def test_real_scene_bridge_both_ways():
     far = _real_tower(0.16)  # 11 cm between the supports' tops: a 6 cm cup falls through
     assert not P.bridging(far, "top", "left", "right")
     assert P.on_table(far, "top")
+
+
+def _real_signature(shift_y: float):
+    episode = pytest.importorskip("sim.episode")
+    from sim.types import ObjectSpec, RobotPlan, SceneSpec
+
+    s = np.linspace(0, 1, 80)
+    paper_z = TABLE_Z + 0.0005
+    ref = np.stack([-0.05 + 0.1 * s, 0.02 * np.sin(2 * np.pi * s), np.full_like(s, paper_z)], axis=1)
+    scene = SceneSpec(
+        robot_base=(0.0, 0.45, TABLE_Z),
+        robot_yaw=-np.pi / 2,
+        tool="pen",
+        objects=(ObjectSpec("paper", "paper", (0.0, 0.0, TABLE_Z), fixed=True),),
+    )
+    ep = episode.Episode(scene)
+    draw = ref + [0.0, shift_y, -0.001]  # pressing 1 mm into the sheet
+    lift = [0.0, 0.0, 0.04]
+    pts = np.concatenate([[draw[0] + lift], draw, [draw[-1] + lift]])
+    times = np.concatenate([[0.0], 1.0 + np.linspace(0, 3, len(draw)), [4.5]])
+    ep.execute(RobotPlan(times=times, points=pts, gripper=np.zeros(len(times)), site="tool"))
+    assert ep.failure is None, ep.failure
+    return ep, ref
+
+
+def test_real_scene_signature_trace_both_ways():
+    ok, ref = _real_signature(0.0)
+    assert ok.tool_contact.any() and not ok.tool_contact.all()  # pen down while writing, up before and after
+    assert P.trace_error(ok.tool_trace, ref, ok.tool_contact)["mean"] < 0.005
+    assert P.trace_matches(ok, ref)
+    off, ref = _real_signature(0.03)  # written 3 cm beside the reference
+    assert P.trace_error(off.tool_trace, ref, off.tool_contact)["mean"] > 0.015
+    assert not P.trace_matches(off, ref)

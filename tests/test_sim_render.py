@@ -59,9 +59,11 @@ def test_renders_headless_even_when_mujoco_was_imported_first():
     import subprocess
     import sys
 
-    code = ("import mujoco; from sim import render; "
-            "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=\"0.1\"/></worldbody></mujoco>'); "
-            "print(render.render_fps(m, mujoco.MjData(m), 64, 48, n=1) > 0)")
+    code = (
+        "import mujoco; from sim import render; "
+        "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=\"0.1\"/></worldbody></mujoco>'); "
+        "print(render.render_fps(m, mujoco.MjData(m), 64, 48, n=1) > 0)"
+    )
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY")}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
@@ -117,9 +119,14 @@ def test_unknown_camera_lists_the_cameras(sim, tmp_path):
 
 @pytest.mark.parametrize(
     ("name", "kw", "match"),
-    [("x.avi", {}, "suffix"), ("x.mp4", {"width": 161}, "even"), ("x.mp4", {"preset": "ugly"}, "preset"),
-     ("x.mp4", {"fps": 0}, "fps"), ("x.mp4", {"polylines": {"p": np.zeros((1, 3))}}, "polyline"),
-     ("x.mp4", {"polylines": {"p": np.zeros((3, 3))}, "colors": {"p": (2, 0, 0)}}, "colour")],
+    [
+        ("x.avi", {}, "suffix"),
+        ("x.mp4", {"width": 161}, "even"),
+        ("x.mp4", {"preset": "ugly"}, "preset"),
+        ("x.mp4", {"fps": 0}, "fps"),
+        ("x.mp4", {"polylines": {"p": np.zeros((1, 3))}}, "polyline"),
+        ("x.mp4", {"polylines": {"p": np.zeros((3, 3))}, "colors": {"p": (2, 0, 0)}}, "colour"),
+    ],
 )
 def test_bad_arguments_raise(sim, tmp_path, name, kw, match):
     model, _ = sim
@@ -144,8 +151,15 @@ def test_polyline_changes_the_image_where_drawn(sim, tmp_path):
     line = np.array([[-0.3, -0.3, 0.02], [0.3, -0.3, 0.02]])  # in front of the cup, across the floor
     with render.VideoRecorder(model, tmp_path / "a.mp4", width=W, height=H) as plain:
         a = plain.render(data).astype(int)
-    with render.VideoRecorder(model, tmp_path / "b.mp4", width=W, height=H, polylines={"path": line},
-                              colors={"path": (1, 0, 0)}, line_radius=0.01) as drawn:
+    with render.VideoRecorder(
+        model,
+        tmp_path / "b.mp4",
+        width=W,
+        height=H,
+        polylines={"path": line},
+        colors={"path": (1, 0, 0)},
+        line_radius=0.01,
+    ) as drawn:
         b = drawn.render(data).astype(int)
     changed = np.abs(a - b).sum(axis=2) > 30
     assert changed.sum() > 50
@@ -162,8 +176,7 @@ def test_polyline_changes_the_image_where_drawn(sim, tmp_path):
 def test_polylines_respect_maxgeom(sim):
     model, data = sim
     scene = mujoco.MjvScene(model, maxgeom=model.ngeom + 10)
-    mujoco.mjv_updateScene(model, data, mujoco.MjvOption(), None, mujoco.MjvCamera(), mujoco.mjtCatBit.mjCAT_ALL,
-                           scene)
+    mujoco.mjv_updateScene(model, data, mujoco.MjvOption(), None, mujoco.MjvCamera(), mujoco.mjtCatBit.mjCAT_ALL, scene)
     before = scene.ngeom
     drawn = render.draw_polyline(scene, np.linspace([0, 0, 0], [1, 0, 0], 200), np.ones(4, np.float32), 0.002)
     assert scene.ngeom <= scene.maxgeom
@@ -209,11 +222,16 @@ def test_video_observer_on_a_real_episode(tmp_path):
     from sim.types import ObjectSpec, SceneSpec
 
     sig = np.array([[-0.2, -0.2, 0.751], [0.0, -0.15, 0.751], [0.2, -0.2, 0.751]])
-    scene = SceneSpec(robot_base=(0.0, 0.45, 0.75), robot_yaw=-np.pi / 2, markers={"signature": sig},
-                      objects=(ObjectSpec("cup", "cup", (-0.2, -0.1, 0.95)),))  # dropped from 20 cm
+    scene = SceneSpec(
+        robot_base=(0.0, 0.45, 0.75),
+        robot_yaw=-np.pi / 2,
+        markers={"signature": sig},
+        objects=(ObjectSpec("cup", "cup", (-0.2, -0.1, 0.95)),),
+    )  # dropped from 20 cm
     ep = episode.Episode(scene)
-    video = render.VideoObserver(tmp_path / "ep.mp4", width=W, height=H, fps=30,
-                                 polylines={"plan": [[0, 0, 1.0], [0.1, 0, 1.0]]})
+    video = render.VideoObserver(
+        tmp_path / "ep.mp4", width=W, height=H, fps=30, polylines={"plan": [[0, 0, 1.0], [0.1, 0, 1.0]]}
+    )
     ep.add_observer(video, video.hz)
     ep.settle(0.3)
     assert set(video.recorder.polylines) == {"signature", "plan"}
