@@ -4,7 +4,9 @@ Data: 9 synthetic interactions x 200 steps x D = 3 (a human reach to a random
 goal, the robot's reach to a point linearly related to it). BLAS is pinned to
 one thread (threadpoolctl). ``promp_eq42_predict_ms`` times the textbook form
 of eq 4.2 (inverting the 600 x 600 matrix ``Σ_D + H Σ_w Hᵀ``) on the same
-model, as the baseline of ``promp_small_form_speedup``.
+model, as the baseline of ``promp_small_form_speedup``. ``dmp_fit_ms`` is a
+fit with the DMP roll-out map already cached (as in a sweep), ``dmp_fit_cold_ms``
+one that builds it.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from threadpoolctl import threadpool_limits
 
 from scenarios.bench import median_ms
 from tpinfer import Demonstration, DMPInteractionPrimitive, Frame, InteractionProMP
+from tpinfer.dmp_ip import _rollout_map
 
 
 def _demos(rng: np.random.Generator, n: int = 9, steps: int = 200, pattern: int | None = None) -> list[Demonstration]:
@@ -78,6 +81,12 @@ def bench_methods(quick: bool = False) -> dict[str, float]:
                                            repeats=max(3, reps // 30))
         out["promp_k2_predict_ms"] = median_ms(lambda: k2.predict(test.human), repeats=reps)
         out["dmp_fit_ms"] = median_ms(lambda: DMPInteractionPrimitive().fit(train), repeats=few)
+
+        def cold_fit() -> None:
+            _rollout_map.cache_clear()  # the roll-out map is cached per parameter set and T
+            DMPInteractionPrimitive().fit(train)
+
+        out["dmp_fit_cold_ms"] = median_ms(cold_fit, repeats=max(3, reps // 30))
         dmp = DMPInteractionPrimitive().fit(train)
         out["dmp_predict_ms"] = median_ms(lambda: dmp.predict(test.human), repeats=reps)
     return out

@@ -54,4 +54,20 @@ def gaussian_basis(phase: np.ndarray, n_basis: int, width: float | None = None) 
     return act / act.sum(axis=1, keepdims=True)
 
 
-__all__ = ["DEFAULT_OVERLAP", "default_width", "check_basis_params", "gaussian_basis"]
+def step_covariance(phi: np.ndarray, cov: np.ndarray) -> np.ndarray:
+    """Per-step covariance of ``q_d(t) = φ_tᵀ w_d`` for weights with covariance ``cov``.
+
+    Args:
+        phi: (T, B) basis (or any linear map from B per-dimension parameters to a sample).
+        cov: (D·B, D·B) covariance of the dimension-major stacked parameters.
+    Returns:
+        (T, D, D) with entry ``[t, d, e] = φ_tᵀ cov[d-block, e-block] φ_t``, symmetrised.
+    """
+    T, B = phi.shape
+    D = cov.shape[0] // B
+    blocks = cov.reshape(D, B, D, B).transpose(0, 2, 1, 3)  # (D, D, B, B)
+    out = np.sum((phi @ blocks) * phi, axis=-1).transpose(2, 0, 1)  # (T, D, D)
+    return 0.5 * (out + np.swapaxes(out, 1, 2))
+
+
+__all__ = ["DEFAULT_OVERLAP", "default_width", "check_basis_params", "gaussian_basis", "step_covariance"]

@@ -49,11 +49,13 @@ regression, invariant to the units of each parameter.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from tpinfer._validate import as_trajectory
+from tpinfer.basis import step_covariance
 from tpinfer.demonstration import Demonstration, Prediction, check_demonstrations, gripper_schedule
 from tpinfer.errors import NotFittedError, ParameterError, ShapeError
 from tpinfer.gaussians import condition_gaussian
@@ -67,6 +69,44 @@ def _number(value, name: str, who: str, *, low: float = 0.0, strict: bool = True
     if not np.isfinite(v) or v < low or (strict and v == low):
         raise ParameterError(f"{who}: {name} must be a finite number {'>' if strict else '>='} {low}, got {value!r}")
     return v
+
+
+@functools.lru_cache(maxsize=16)
+def _rollout_map(ay: float, by: float, ax: float, wf: float, B: int, S: int, T: int) -> np.ndarray:
+    """Responses (T, B + 3) of eq 2.14 to each unit weight, the goal, y_0 and v_0 (see :meth:`DMP.rollout_map`)."""
+    n = (T - 1) * S
+    h = 1.0 / n
+    forcing = _forcing_rows(ax, wf, B, np.arange(n) * h)  # (n, B)
+    cols = B + 3
+    y = np.zeros(cols)
+    z = np.zeros(cols)
+    y[B + 1] = 1.0  # y_0 column
+    z[B + 2] = 1.0  # v_0 column
+    g = np.zeros(cols)
+    g[B] = 1.0
+    out = np.empty((T, cols))
+    out[0] = y
+    drive = np.zeros(cols)
+    for k in range(n):
+        drive[:B] = forcing[k]
+        z = z + h * (ay * (by * (g - y) - z) + drive)
+        y = y + h * z
+        if (k + 1) % S == 0:
+            out[(k + 1) // S] = y
+    out.setflags(write=False)
+    return out
+
+
+def _forcing_rows(ax: float, wf: float, B: int, t: np.ndarray) -> np.ndarray:
+    """Rows ``ψ(x(t)) / Σψ · x(t)`` (len(t), B) of the forcing term, eq 2.15-2.16."""
+    c = np.exp(-ax * np.linspace(0.0, 1.0, B))
+    gaps = np.abs(np.diff(c))
+    sig = wf * np.append(gaps, gaps[-1])
+    x = np.exp(-ax * np.asarray(t, dtype=np.float64).reshape(-1))
+    expo = -0.5 * ((x[:, None] - c[None, :]) / sig[None, :]) ** 2
+    expo -= expo.max(axis=1, keepdims=True)
+    psi = np.exp(expo)
+    return psi / psi.sum(axis=1, keepdims=True) * x[:, None]
 
 
 class DMP:
@@ -116,20 +156,11 @@ class DMP:
         self._wf = _number(self.width_factor, "width_factor", who)
         self._ridge = _number(self.ridge, "ridge", who, strict=False)
         self._lstsq_cache: dict[int, np.ndarray] = {}  # T -> (B, T) least-squares operator
-        self._rollout_cache: dict[int, np.ndarray] = {}  # T -> (T, B + 3) roll-out map
 
     # -------------------------------------------------------------- helpers
     def forcing_basis(self, t: np.ndarray) -> np.ndarray:
         """Rows ``ψ(x(t)) / Σψ · x(t)`` of the forcing term at normalised times ``t`` (len(t), B)."""
-        B = int(self.n_basis)
-        c = np.exp(-self._ax * np.linspace(0.0, 1.0, B))
-        gaps = np.abs(np.diff(c))
-        sig = self._wf * np.append(gaps, gaps[-1])
-        x = np.exp(-self._ax * np.asarray(t, dtype=np.float64).reshape(-1))
-        expo = -0.5 * ((x[:, None] - c[None, :]) / sig[None, :]) ** 2
-        expo -= expo.max(axis=1, keepdims=True)
-        psi = np.exp(expo)
-        return psi / psi.sum(axis=1, keepdims=True) * x[:, None]
+        return _forcing_rows(self._ax, self._wf, int(self.n_basis), t)
 
     def _check_steps(self, T: int, who: str) -> None:
         if int(self.n_basis) > T:
@@ -165,31 +196,9 @@ class DMP:
         """Affine roll-out map (T, B + 3): ``y = R @ [w, g, y_0, v_0]`` per dimension, in [m].
 
         Integrates eq 2.14 (τ = 1) for unit inputs with semi-implicit Euler at
-        ``substeps`` substeps per sample.
+        ``substeps`` substeps per sample (cached per parameter set; read-only).
         """
-        if T not in self._rollout_cache:
-            B, S = int(self.n_basis), int(self.substeps)
-            n = (T - 1) * S
-            h = 1.0 / n
-            forcing = self.forcing_basis(np.arange(n) * h)  # (n, B)
-            cols = B + 3
-            y = np.zeros(cols)
-            z = np.zeros(cols)
-            y[B + 1] = 1.0  # y_0 column
-            z[B + 2] = 1.0  # v_0 column
-            g = np.zeros(cols)
-            g[B] = 1.0
-            out = np.empty((T, cols))
-            out[0] = y
-            drive = np.zeros(cols)
-            for k in range(n):
-                drive[:B] = forcing[k]
-                z = z + h * (self._ay * (self._by * (g - y) - z) + drive)
-                y = y + h * z
-                if (k + 1) % S == 0:
-                    out[(k + 1) // S] = y
-            self._rollout_cache[T] = out
-        return self._rollout_cache[T]
+        return _rollout_map(self._ay, self._by, self._ax, self._wf, int(self.n_basis), int(self.substeps), int(T))
 
     # ------------------------------------------------------------------ API
     def fit(self, traj) -> DMP:
@@ -307,9 +316,7 @@ class DMPInteractionPrimitive:
         rmap = dmp.rollout_map(T)  # (T, B + 3)
         self._rmap_wg = rmap[:, :B1]
         self._start_traj = rmap[:, B1:] @ np.stack([self.robot_start_, self.robot_start_velocity_])  # (T, D)
-        pc = post_cov.reshape(D, B1, D, B1)
-        self._robot_cov = np.einsum("tb,dbec,tc->tde", self._rmap_wg, pc, self._rmap_wg)
-        self._robot_cov = 0.5 * (self._robot_cov + np.swapaxes(self._robot_cov, 1, 2))
+        self._robot_cov = step_covariance(self._rmap_wg, post_cov)
         self._gain, self._mu0, self._n_h, self.param_noise_ = gain, mu0, n_h, noise
         self.params_, self.mean_, self.cov_ = params, mean, cov
         self.n_steps_, self.dim_ = T, D

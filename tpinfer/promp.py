@@ -53,7 +53,7 @@ import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 
 from tpinfer._validate import as_trajectory
-from tpinfer.basis import check_basis_params, gaussian_basis
+from tpinfer.basis import check_basis_params, gaussian_basis, step_covariance
 from tpinfer.demonstration import Demonstration, Prediction, check_demonstrations, gripper_schedule
 from tpinfer.errors import (
     DegenerateInputError,
@@ -283,13 +283,12 @@ class InteractionProMP:
             lam[:nh, :nh] += g_h
             post_cov, post_logdet = _chol_inv_logdet(lam, f"InteractionProMP: posterior precision of component {k}")
             prior_info = self._prec[k] @ self.weight_mean_[k]
-            rob = post_cov[nh:, nh:].reshape(D, B, D, B)
             out.append({
                 "cov": post_cov,
                 "logdet": post_logdet,
                 "offset": post_cov @ prior_info,  # Σ^new Σ⁻¹ μ
                 "gain": np.ascontiguousarray(post_cov[:, :nh]),  # times Hᵀ D / σ²
-                "robot_cov": np.einsum("tb,dbec,tc->tde", self._phi, rob, self._phi),
+                "robot_cov": step_covariance(self._phi, post_cov[nh:, nh:]),
                 "g_h": g_h,
             })
         return out
