@@ -95,8 +95,9 @@ def plan_sweep(
 ) -> list[EpisodeSpec]:
     """Every episode of a sweep, in a fixed order (task, position, demo, protocol, method).
 
-    ``positions`` / ``demos`` default to all of each task; given, they must be
-    valid for every task. Unknown tasks, methods or protocols raise a
+    ``positions`` / ``demos`` default to all of each task; given, each task
+    runs those it has (signature has one setup) and a number no task has is
+    an error. Unknown tasks, methods or protocols raise a
     :class:`tpinfer.TPInferError` subclass before anything runs.
     """
     if not tasks or not methods or not protocols:
@@ -105,14 +106,22 @@ def plan_sweep(
     for p in protocols:
         if p not in protocol.PROTOCOLS:
             raise protocol.EpisodeSpecError(f"unknown protocol {p!r}; choose from {', '.join(protocol.PROTOCOLS)}")
+    task_objs = [get_task(name) for name in _unique(tasks)]
+    for what, given, limit in (("position", positions, "n_positions"), ("demonstration", demos, "n_demos")):
+        for x in given or ():
+            if not any(1 <= x <= getattr(t, limit) for t in task_objs):
+                ranges = ", ".join(f"{t.name} 1..{getattr(t, limit)}" for t in task_objs)
+                raise protocol.EpisodeSpecError(f"{what} {x} is out of range for every task asked ({ranges})")
     specs = []
-    for name in _unique(tasks):
-        task = get_task(name)
-        pos = list(range(1, task.n_positions + 1)) if positions is None else _unique(positions)
-        dem = list(range(1, task.n_demos + 1)) if demos is None else _unique(demos)
+    for task in task_objs:
+        pos = range(1, task.n_positions + 1) if positions is None else _unique(positions)
+        dem = range(1, task.n_demos + 1) if demos is None else _unique(demos)
         for p in pos:
+            if not 1 <= p <= task.n_positions:
+                continue  # e.g. --positions 1-5 with signature's single setup
             for d in dem:
-                protocol.check_episode(task, p, d, protocols[0])
+                if not 1 <= d <= task.n_demos:
+                    continue
                 for proto in _unique(protocols):
                     for m in methods:
                         specs.append(EpisodeSpec(task.name, int(p), int(d), proto, m, int(seed)))

@@ -208,3 +208,16 @@ def test_workers_pin_blas_to_one_thread(tmp_path, monkeypatch):
         assert r["omp_env"] == "1" and r["openblas_env"] == "1"
         assert r["threads"] in ([1], []), r["threads"]
     assert "OMP_NUM_THREADS" not in os.environ  # the parent's environment is restored
+
+
+def test_plan_covers_every_combination_and_skips_positions_a_task_lacks():
+    from scenarios.tasks.base import get_task
+
+    full = plan_sweep(["cuppile", "signature"], ["tp", "promp"], seed=3)
+    n = sum(get_task(t).n_positions * get_task(t).n_demos for t in ("cuppile", "signature")) * 2 * 2
+    assert len(full) == len(set(full)) == n and all(s.seed == 3 for s in full)
+    few = get_task("signature").n_positions
+    part = plan_sweep(["cuppile", "signature"], ["tp"], ["test1"], positions=[1, few + 1], demos=[1])
+    assert {(s.task, s.position) for s in part} == {("cuppile", 1), ("cuppile", few + 1), ("signature", 1)}
+    with pytest.raises(protocol.EpisodeSpecError, match="every task"):
+        plan_sweep(["signature"], ["tp"], positions=[few + 1])
