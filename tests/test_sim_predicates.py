@@ -444,3 +444,33 @@ def test_real_scene_signature_trace_both_ways():
     off, ref = _real_signature(0.03)  # written 3 cm beside the reference
     assert P.trace_error(off.tool_trace, ref, off.tool_contact)["mean"] > 0.015
     assert not P.trace_matches(off, ref)
+
+
+def _real_lift(close: bool):
+    episode = pytest.importorskip("sim.episode")
+    robot = pytest.importorskip("sim.robot")
+    from sim.types import ObjectSpec, SceneSpec
+
+    scene = SceneSpec(
+        robot_base=(0.0, 0.45, TABLE_Z), robot_yaw=-np.pi / 2, objects=(ObjectSpec("cup", "cup", (0.0, 0.0, TABLE_Z)),)
+    )
+    ep = episode.Episode(scene)
+    c = ep.site_pos("cup/center")
+    g = 1.0 if close else 0.0
+    top = c + [0.0, 0.0, 0.12]
+    start = ep.pinch_pos - [0.0, 0.0, 0.02]  # the plan tracks the held cup's centre, 2 cm below the pinch site
+    ep.execute(robot.waypoint_plan([(c + [0.0, 0.0, 0.07], 0.0), (c, 0.0), (c, g), (top, g)], start))
+    ep.execute(robot.waypoint_plan([(top, g)], top, min_segment_s=1.5))  # hold it up for 1.5 s
+    assert ep.failure is None, ep.failure
+    return ep
+
+
+def test_real_scene_lifted_and_held_both_ways():
+    held = _real_lift(close=True)
+    assert P.fingers_touching(held, "cup") == 3  # the Jaco's three fingers, knuckle and tip counted once
+    assert P.held_by_robot(held, "cup")
+    assert P.lifted_and_held(held, "cup", 0.1, 1.0)
+    open_hand = _real_lift(close=False)  # the same motion with the fingers open: the cup stays on the table
+    assert not P.held_by_robot(open_hand, "cup")
+    assert P.on_table(open_hand, "cup")
+    assert not P.lifted_and_held(open_hand, "cup", 0.1, 1.0)
