@@ -207,3 +207,35 @@ def test_bench_prints_the_merged_figures(capsys, monkeypatch):
     assert seen["quick"] is True
     assert main(["bench"]) == 0
     assert "tp_fit_ms        1.5" in capsys.readouterr().out
+
+
+class _FakeViewer:
+    """Stands in for mujoco.viewer's passive handle: counts syncs, 'closed' by the user after the episode."""
+
+    def __init__(self, model, data):
+        self.model, self.data, self.syncs, self.polls = model, data, 0, 0
+
+    def is_running(self):
+        self.polls += 1
+        return self.syncs < 10_000 and self.polls <= self.syncs + 3
+
+    def sync(self):
+        self.syncs += 1
+
+
+@pytest.mark.slow
+def test_view_drives_the_passive_viewer_through_a_real_episode(capsys, monkeypatch):
+    import mujoco.viewer
+
+    opened = []
+
+    def launch_passive(model, data):
+        opened.append(_FakeViewer(model, data))
+        return opened[-1]
+
+    monkeypatch.setenv("DISPLAY", ":99")
+    monkeypatch.setattr(mujoco.viewer, "launch_passive", launch_passive)
+    assert main(["view", "cuppile", "--method", "oracle", "--protocol", "test1", "--speed", "1000"]) == 0
+    out = capsys.readouterr().out
+    assert len(opened) == 1 and opened[0].syncs > 100  # 60 Hz over a ~15 s episode
+    assert "success: yes" in out
