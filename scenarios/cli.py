@@ -183,11 +183,13 @@ def _cmd_demos(args: argparse.Namespace) -> int:
         raise UsageError(f"--out {args.out!r}: give a file name ending in .npz")
     if not out.parent.exists():
         raise UsageError(f"--out {args.out!r}: folder {str(out.parent)!r} does not exist")
-    demos = []
-    for p in range(1, task.n_positions + 1):
-        demos.extend(protocol.demonstrations(task, p, args.seed))
+    if args.positions:
+        for p in args.positions:
+            protocol.check_episode(task, p, 1, "test1")
+    demos = dataset.generate_task_demos(task, args.positions, seed=args.seed)
     dataset.save_demos(out, demos)
-    print(f"wrote {len(demos)} demonstrations of {task.name} ({task.n_positions} positions) to {out}")
+    n_pos = len(args.positions) if args.positions else task.n_positions
+    print(f"wrote {len(demos)} demonstrations of {task.name} ({n_pos} positions, seed {args.seed}) to {out}")
     return 0
 
 
@@ -334,6 +336,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demos", help="write a task's demonstrations (all positions) to an npz")
     p.add_argument("task", help="task name")
+    p.add_argument("--positions", type=_int_list, default=None, help="e.g. 1,2 or 1-3 (default all)")
     p.add_argument("--seed", type=int, default=0, help="sweep seed (default 0)")
     p.add_argument("--out", required=True, metavar="FILE.npz", help="output file")
     p.set_defaults(func=_cmd_demos)

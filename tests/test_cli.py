@@ -239,3 +239,19 @@ def test_view_drives_the_passive_viewer_through_a_real_episode(capsys, monkeypat
     out = capsys.readouterr().out
     assert len(opened) == 1 and opened[0].syncs > 100  # 60 Hz over a ~15 s episode
     assert "success: yes" in out
+
+
+def test_demos_writes_the_design_schema(capsys, tmp_path):
+    out = tmp_path / "cuppile.npz"
+    assert main(["demos", "cuppile", "--seed", "5", "--positions", "1,2", "--out", str(out)]) == 0
+    assert "wrote 18 demonstrations of cuppile" in capsys.readouterr().out
+    with np.load(out, allow_pickle=False) as data:
+        assert data["human"].shape == data["robot"].shape == (18, 200, 3)
+        assert data["gripper"].shape == (18, 200) and list(data["position"]) == [1] * 9 + [2] * 9
+        assert list(data["demo"]) == list(range(1, 10)) * 2
+        names = list(data["frame_names"])
+        assert {"human", "robot", "object"} <= set(names) and data["frames_A"].shape[:2] == (18, len(names))
+        first = protocol.demonstrations("cuppile", 2, 5)[0]
+        assert np.array_equal(data["robot"][9], first.robot)
+    _one_error_line(capsys, None, ["demos", "cuppile", "--out", str(tmp_path / "x.txt")], "ending in .npz")
+    _one_error_line(capsys, None, ["demos", "cuppile", "--positions", "9", "--out", str(out)], "position 9")
