@@ -183,6 +183,17 @@ class ResultsWriter:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fh = open(self.path, "ab")  # noqa: SIM115  (closed in close())
+        try:
+            import fcntl
+        except ImportError:  # Windows: no advisory lock
+            return
+        try:
+            fcntl.flock(self._fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            self._fh.close()
+            raise SweepError(
+                f"{self.path} is being written by another sweep; wait for it or choose another --out"
+            ) from None
 
     def append(self, result: dict[str, Any]) -> None:
         line = json.dumps(jsonable(result), sort_keys=True, allow_nan=False).encode() + b"\n"
@@ -252,7 +263,7 @@ def run_sweep(
     path = out / RESULTS_FILE
     wanted = {s.key: s for s in specs}
     done = {result_key(r): r for r in load_results(path, repair=True) if result_key(r) in wanted}
-    todo = [s for s in specs if s.key not in done]
+    todo = [s for s in wanted.values() if s.key not in done]
     n_workers = max(1, min(workers or available_cores(), max(len(todo), 1)))
     bar = _progress(len(wanted), len(done), progress)
     try:

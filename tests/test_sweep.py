@@ -221,3 +221,17 @@ def test_plan_covers_every_combination_and_skips_positions_a_task_lacks():
     assert {(s.task, s.position) for s in part} == {("cuppile", 1), ("cuppile", few + 1), ("signature", 1)}
     with pytest.raises(protocol.EpisodeSpecError, match="every task"):
         plan_sweep(["signature"], ["tp"], positions=[few + 1])
+
+
+def test_two_sweeps_cannot_write_one_file(tmp_path):
+    with sweep.ResultsWriter(tmp_path / "results.jsonl"):
+        with pytest.raises(sweep.SweepError, match="another sweep"):
+            run_sweep(_specs(n_demos=1), tmp_path, workers=1, progress=False, episode_fn=fake_episode)
+    assert len(run_sweep(_specs(n_demos=1), tmp_path, workers=1, progress=False, episode_fn=fake_episode)) == 4
+
+
+def test_duplicate_specs_run_once(tmp_path):
+    specs = _specs(n_demos=1)
+    res = run_sweep(specs + specs, tmp_path, workers=1, progress=False, episode_fn=fake_episode)
+    assert len(res) == 2 * len(specs)  # one result per spec asked, the same object twice
+    assert len((tmp_path / "results.jsonl").read_text().splitlines()) == len(specs)
