@@ -126,8 +126,10 @@ def test_seeds_are_stable_and_distinct():
               protocol.episode_seed(1, "cuppile", 1, 2, "test1", "tp"),
               protocol.episode_seed(0, "cuppile", 1, 2, "test1", "promp")}
     assert s not in others and len(others) == 4
-    # a fixed value: stable across processes and versions (sha256 -> SeedSequence)
-    assert protocol.stable_seed("x", 1) == protocol.stable_seed("x", 1)
+    # pinned values: stable across processes, PYTHONHASHSEED and versions (sha256 -> SeedSequence);
+    # changing them changes every published result
+    assert protocol.stable_seed("x", 1) == 2157118045792183051
+    assert s == 2625907589186284175
     assert 0 <= s < 2**63
 
 
