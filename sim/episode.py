@@ -185,11 +185,11 @@ class Episode:
         mujoco.mj_step(self.model, self.data, nstep=self._n_sub)
         self.physics_steps += self._n_sub
         self._k += 1
-        d = self.data
-        if any(d.warning[w].number for w in _DIVERGENCE_WARNINGS) or not np.isfinite(d.qpos).all():
-            self.failure = f"physics diverged at t={self.time:.2f}s"
-            return False
         if self._k % self._record_every == 0:
+            d = self.data
+            if any(d.warning[w].number for w in _DIVERGENCE_WARNINGS) or not np.isfinite(d.qpos).all():
+                self.failure = f"physics diverged at t={self.time:.2f}s"
+                return False
             self._record()
         t = self.time
         for fn, period, nxt in self._observers:
@@ -254,6 +254,7 @@ class Episode:
             return
         site_name = {"tool": _scene.TOOL_SITE, "pinch": _scene.PINCH_SITE, "held": _scene.GRASP_SITE}[plan.site]
         site_id = self.model.site(site_name).id
+        tool = plan.site == "tool"
         offset = np.asarray(plan.held_offset, dtype=float) if plan.site == "held" else np.zeros(3)
         n = math.ceil(times[-1] / self.control_dt - 1e-9)
         tk = np.minimum(np.arange(n + 1) * self.control_dt, times[-1])
@@ -320,10 +321,12 @@ class Episode:
             was_closed = bool(closed[k])
             if not self._advance():
                 break
-            e_ik = float(np.linalg.norm(ik.site_pos() - target))
+            diff = ik.site_pos() - target
+            e_ik = math.sqrt(diff @ diff)
             ik_err_max = max(ik_err_max, e_ik)
             site_now = d.site_xpos[site_id]
-            e_tr = float(np.linalg.norm(site_now - target))
+            diff = site_now - target
+            e_tr = math.sqrt(diff @ diff)
             track_err.append(e_tr)
             over_ik = over_ik + 1 if e_ik > IK_ERROR_BOUND else 0
             over_track = over_track + 1 if e_tr > TRACKING_ERROR_BOUND else 0
@@ -337,7 +340,7 @@ class Episode:
                 self._ee.append(site_now - offset)
                 self._ee_t.append(self.time - t_plan0)
                 self._trace.append(site_now.copy())
-                self._trace_contact.append(self._tool_touching())
+                self._trace_contact.append(tool and self._tool_touching())
         if track_err:
             e = np.asarray(track_err[n_app:] if len(track_err) > n_app else track_err)
             self.info["tracking_error_max_m"] = float(e.max())

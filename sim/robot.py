@@ -85,6 +85,19 @@ def build_ik_model(scene: SceneSpec) -> mujoco.MjModel:
     return _ik_model_cached(base, float(scene.robot_yaw), scene.tool)
 
 
+class _ConstantVelocityLimit(mink.VelocityLimit):
+    """mink's VelocityLimit, its (configuration-independent) inequality built once per ``dt``."""
+
+    def __init__(self, model: mujoco.MjModel, velocities: dict[str, float]) -> None:
+        super().__init__(model, velocities)
+        self._cache: tuple[float, mink.Constraint] | None = None
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> mink.Constraint:
+        if self._cache is None or self._cache[0] != dt:
+            self._cache = (dt, super().compute_qp_inequalities(configuration, dt))
+        return self._cache[1]
+
+
 class ArmIK:
     """mink IK on the Jaco; its integrated configuration gives the arm's servo targets.
 
@@ -117,7 +130,7 @@ class ArmIK:
         self.tasks = [self.frame_task, self.posture_task]
         self.limits = [
             mink.ConfigurationLimit(self.model),
-            mink.VelocityLimit(self.model, {n: IK_VELOCITY_LIMIT for n in _scene.ARM_JOINTS}),
+            _ConstantVelocityLimit(self.model, {n: IK_VELOCITY_LIMIT for n in _scene.ARM_JOINTS}),
         ]
         self._site_id = self.model.site(site).id
         self._arm_vadr = np.array([self.model.joint(n).dofadr[0] for n in _scene.ARM_JOINTS])

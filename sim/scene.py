@@ -21,6 +21,7 @@ is the mocap body ``human_hand``; the robot's names start with ``jaco_arm/``
 
 from __future__ import annotations
 
+import copy
 import math
 import os
 from dataclasses import dataclass
@@ -278,16 +279,57 @@ def _human_park(scene: SceneSpec) -> np.ndarray:
     return np.array([0.0, TABLE_HALF_XY[1] + 0.2, TABLE_TOP_Z + 0.25])
 
 
+#: Compiled models by scene structure (see :func:`_structure_key`); most recently used last.
+_MODEL_CACHE: dict[tuple, mujoco.MjModel] = {}
+_MODEL_CACHE_SIZE = 32
+
+
+def _structure_key(scene: SceneSpec) -> tuple:
+    """What a compiled model depends on beyond the free objects' start poses (those live in qpos)."""
+    objs = tuple(
+        (o.name, o.kind, bool(o.inverted), bool(o.fixed), tuple(o.pos) if o.fixed else None, o.yaw if o.fixed else None)
+        for o in scene.objects
+    )
+    seat = None if scene.human_seat is None else tuple(float(v) for v in scene.human_seat)
+    return (tuple(float(v) for v in scene.robot_base), float(scene.robot_yaw), scene.tool, seat, objs)
+
+
 def build_scene(scene: SceneSpec) -> mujoco.MjModel:
-    """Compile a scene into a MuJoCo model with a ``home`` keyframe.
+    """Compile a scene into a MuJoCo model with a ``home`` keyframe (a fresh model the caller owns).
 
     The composition is done with :mod:`dm_control.mjcf`; the final touches
     (plain object names, the mocap flag of the human hand, native CCD and the
-    keyframe) with :class:`mujoco.MjSpec`.
+    keyframe) with :class:`mujoco.MjSpec`. Compiled models are cached by the
+    scene's structure (robot seat, tool, object names and kinds, fixed
+    objects' poses): scenes that differ only in where the free objects start
+    share one compilation and get a copy with their own start poses.
 
     Raises:
         SimError: unknown object kind, duplicate name, non-finite pose, unknown tool.
     """
+    validate_scene(scene)
+    key = _structure_key(scene)
+    cached = _MODEL_CACHE.pop(key, None)
+    if cached is None:
+        cached = _compile(scene)
+    _MODEL_CACHE[key] = cached
+    while len(_MODEL_CACHE) > _MODEL_CACHE_SIZE:
+        _MODEL_CACHE.pop(next(iter(_MODEL_CACHE)))
+    model = copy.copy(cached)  # a deep copy: episodes change eq_data and options of their own model
+    for obj in scene.objects:
+        if obj.fixed:
+            continue
+        pos, quat = object_pose(obj)
+        b = model.body(obj.name).id
+        model.body_pos[b], model.body_quat[b] = pos, quat
+        adr = model.joint(obj.name).qposadr[0]
+        model.qpos0[adr : adr + 3], model.qpos0[adr + 3 : adr + 7] = pos, quat
+    _add_home_key(model, scene)
+    return model
+
+
+def _compile(scene: SceneSpec) -> mujoco.MjModel:
+    """Compose and compile a scene (no cache)."""
     root = build_mjcf(scene)
     spec = mujoco.MjSpec.from_string(root.to_xml_string(), assets=root.get_assets())
     # dm_control's Jaco includes a file disabling native CCD; the scene wants it (multi-contact cylinders).
@@ -306,7 +348,6 @@ def build_scene(scene: SceneSpec) -> mujoco.MjModel:
     spec.add_key(name="home")
     model = spec.compile()
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, 1280)
-    _add_home_key(model, scene)
     return model
 
 
