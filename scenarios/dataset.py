@@ -113,6 +113,14 @@ def _read(path: Path) -> dict[str, np.ndarray]:
     if not path.is_file():
         raise DataFileError(f"{str(path)!r}: no such file")
     try:
+        with path.open("rb") as fh:
+            magic = fh.read(6)
+    except OSError as exc:
+        raise DataFileError(f"{str(path)!r}: cannot read ({exc.strerror or exc})") from None
+    if not magic.startswith(b"PK"):
+        what = "a single .npy array" if magic == b"\x93NUMPY" else "not a zip archive"
+        raise DataFileError(f"{str(path)!r}: not an npz file ({what}); write it with scenarios.dataset.save_demos")
+    try:
         z = np.load(path, allow_pickle=False)
         if not isinstance(z, np.lib.npyio.NpzFile):
             raise DataFileError(f"{str(path)!r}: not an npz archive (a single .npy array?); "

@@ -211,10 +211,10 @@ DEFAULT_SETUPS: tuple[Setup, ...] = (
           robot_xy=(0.0, 0.35), robot_yaw=-_HALF_PI, region=(0.20, 0.0), robot_cup=(0.28, 0.24)),
     Setup("position 4", human_xy=(-0.70, -0.02), human_yaw=0.0,
           robot_xy=(-0.20, 0.35), robot_yaw=-_HALF_PI, region=(0.25, -0.12),
-          robot_cup=(0.26, -0.26)),
+          robot_cup=(0.26, 0.26)),
     Setup("position 5", human_xy=(0.70, 0.02), human_yaw=np.pi,
           robot_xy=(0.20, -0.35), robot_yaw=_HALF_PI, region=(0.25, -0.12),
-          robot_cup=(0.26, -0.26)),
+          robot_cup=(0.26, 0.26)),
 )
 
 
@@ -299,6 +299,31 @@ def check_reach(setup: Setup, points, what: str, *, target: bool = False) -> Non
             f"{lo:.2f}-{hi:.2f} m horizontally, <= {REACH_SHOULDER:.2f} m from the shoulder and "
             f"0-{REACH_TOP:.2f} m above the table here: move the robot base or the placement region"
         )
+
+
+def check_clearance(setup: Setup, points, radius: float, what: str, obstacles, margin: float = 0.015) -> None:
+    """Raise :class:`UnreachableSetupError` if a carried cup's path runs through a standing object.
+
+    Args:
+        points: (K, 3) centre of the carried cup (of ``radius`` [m] and the
+            height of :data:`CUP`) along its carry, world [m].
+        obstacles: ``[(name, (x, y), radius, top_z)]`` objects standing on the
+            table, in [m].
+        margin: horizontal clearance required, in [m].
+    """
+    pts = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    bottom = pts[:, 2] - CUP.centre
+    for name, xy, r, top in obstacles:
+        low = bottom < top + margin
+        d = np.hypot(pts[:, 0] - xy[0], pts[:, 1] - xy[1])
+        hit = low & (d < radius + r + margin)
+        if hit.any():
+            i = int(np.argmax(hit))
+            raise UnreachableSetupError(
+                f"{setup.name}: {what} passes through {name} at ({xy[0]:.3f}, {xy[1]:.3f}) m "
+                f"(clearance {d[i] - radius - r:.3f} m at ({pts[i, 0]:.3f}, {pts[i, 1]:.3f})); move the "
+                "robot's cup spot (Setup.robot_cup) or the human's start spots (Setup.human_cups)"
+            )
 
 
 def check_human_reach(setup: Setup, points, what: str) -> None:
@@ -509,6 +534,12 @@ class MinJerkPath:
     def fractions(self) -> dict[str, float]:
         """Event times as fractions of the duration."""
         return {k: v / self.duration for k, v in self.events.items()}
+
+
+def carried(path, start: str, end: str, rate: float = MOCAP_RATE) -> np.ndarray:
+    """(K, 3) samples of ``path`` between its events ``start`` and ``end`` (a carry), in [m]."""
+    t0, t1 = path.events[start], path.events[end]
+    return path.sample(np.linspace(t0, t1, max(int((t1 - t0) * rate), 2)))
 
 
 def record(path: MinJerkPath, rng: np.random.Generator | None, var: Variability,

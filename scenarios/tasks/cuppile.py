@@ -89,6 +89,8 @@ class Cuppile(ViaPointTask):
         D.check_on_table(p_bottom, f"cup placement {k}", setup)
         D.check_on_table(c_bottom, "the robot's cup spot", setup)
         D.check_human_reach(setup, P, f"cup placement {k}")
+        D.check_clearance(setup, D.carried(human_path, "human_grasp", "human_release"), cup.radius,
+                          "the human's cup", [("the robot's cup", c_bottom[:2], cup.radius, D.TABLE_Z + cup.height)])
         D.check_reach(setup, C, "the robot's cup spot", target=True)
         D.check_reach(setup, Q, f"cup placement {k}", target=True)
         D.check_reach(setup, robot, f"the robot movement of demonstration {k}")

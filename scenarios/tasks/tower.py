@@ -111,6 +111,12 @@ class Tower(ViaPointTask):
             D.check_on_table(s, f"the human's cup {i} start", setup)
             D.check_on_table(p, f"tower placement {k} (cup {i})", setup)
             D.check_human_reach(setup, p, f"tower placement {k} (cup {i})")
+        robot_cup = ("the robot's cup", c_bottom[:2], top.radius, D.TABLE_Z + top.height)
+        cup2 = ("cup 2", starts[1][:2], cup.radius, D.TABLE_Z + cup.height)
+        D.check_clearance(setup, D.carried(human_path, "human_grasp1", "human_release1"), cup.radius,
+                          "the human's cup 1", [robot_cup, cup2])
+        D.check_clearance(setup, D.carried(human_path, "human_grasp2", "human_release2"), cup.radius,
+                          "the human's cup 2", [robot_cup])
         D.check_on_table(c_bottom, "the robot's cup spot", setup)
         D.check_reach(setup, C, "the robot's cup spot", target=True)
         D.check_reach(setup, Q, f"tower placement {k}", target=True)
