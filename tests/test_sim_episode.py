@@ -156,3 +156,18 @@ def test_ids_and_lookups():
     with pytest.raises(SimError):
         ep.body_id("saucer")
     assert ep.time == 0.0 and ep.tool_trace.shape == (0, 3) and ep.tool_contact.shape == (0,)
+
+
+def test_human_tilts_a_carried_bottle_towards_the_pour_target():
+    scene = SceneSpec(BASE, YAW, objects=(ObjectSpec("bottle", "bottle", (-0.30, 0.20, 0.75)),))
+    ep = Episode(scene)
+    spout = ep.site_pos("bottle/spout")
+    t = np.linspace(0.0, 2.0, 101)
+    pts = np.tile(spout, (t.size, 1)) + np.outer(np.clip(t - 0.2, 0, None), [0.0, 0.0, 0.05])
+    tilt = np.clip(t - 1.0, 0.0, 1.0)  # 0 rad until 1 s, then up to 1 rad
+    target = (0.0, 0.2, 0.75)  # +x of the bottle
+    ep.replay_human(HumanReplay(t, pts, carries=(Carry("bottle", 0.0, 2.0),), tilt=tilt, pour_target=target))
+    axis = ep.data.body("bottle").xmat.reshape(3, 3)[:, 2]
+    assert math.acos(axis[2]) == pytest.approx(1.0, abs=0.05)
+    assert axis[0] > 0.5  # leaning towards the pour target
+    np.testing.assert_allclose(ep.site_pos("bottle/spout"), pts[-1], atol=0.005)  # the spout stays at the hand

@@ -161,3 +161,24 @@ def test_pen_tool_traces_the_signature_only_on_the_paper(lift, matches):
     if matches:
         err = P.trace_error(ep.tool_trace, ref, ep.tool_contact)
         assert err["mean"] < 0.004  # tracking of a few mm
+
+
+# ----------------------------------------------------------------------------- declared in-hand compensation
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("compensate", [False, True])
+def test_compensate_in_hand_removes_the_grasp_shift(compensate):
+    """The cup shifts ~5-7 mm toward finger 1 while the fingers close; the declared option corrects it."""
+    from dataclasses import replace
+
+    ep = _episode(ObjectSpec("cup_h", "cup", (*SUPPORT_XY, 0.75)))
+    place = np.array([*SUPPORT_XY, ep.site_pos("cup_h/rim")[2] + 0.045])  # released touching the rim
+    ep.execute(replace(_place_plan(ep, place), compensate_in_hand=compensate))
+    ep.settle(1.0)
+    assert P.resting_on(ep, "cup_r", "cup_h")
+    error = P.horizontal_offset(ep, "cup_r", "cup_h")
+    if compensate:
+        assert error < 0.004
+    else:
+        assert error > 0.004
