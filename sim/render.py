@@ -196,13 +196,59 @@ def _as_rgba(name: str, c: Any) -> np.ndarray:
     return rgba
 
 
-def draw_polyline(scene: mujoco.MjvScene, points: np.ndarray, rgba: np.ndarray, radius: float) -> int:
-    """Append a polyline to ``scene`` as capsules of ``radius`` [m] joining consecutive points.
+def simplify_polyline(points: np.ndarray, tol: float) -> np.ndarray:
+    """The points of a polyline that keep it within ``tol`` [m] of the original (Ramer-Douglas-Peucker).
+
+    A smooth 200-step trajectory keeps a few dozen points at 0.5 mm; the ends
+    are always kept.
+    """
+    pts = np.asarray(points, dtype=float)
+    if len(pts) < 3 or tol <= 0:
+        return pts
+    keep = np.zeros(len(pts), dtype=bool)
+    keep[[0, -1]] = True
+    stack = [(0, len(pts) - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j - i < 2:
+            continue
+        a, b = pts[i], pts[j]
+        ab = b - a
+        rel = pts[i + 1 : j] - a
+        s = np.clip(rel @ ab / max(float(ab @ ab), 1e-24), 0.0, 1.0)
+        d = np.linalg.norm(rel - s[:, None] * ab, axis=1)
+        k = int(np.argmax(d))
+        if d[k] > tol:
+            keep[i + 1 + k] = True
+            stack += [(i, i + 1 + k), (i + 1 + k, j)]
+    return pts[keep]
+
+
+#: How polylines are drawn: ``"line"`` GL lines of a width in pixels (cheap in
+#: software rendering: 200 segments add about 6 ms a frame at 640x480), or
+#: ``"tube"`` shaded capsules of a radius in [m] (about 35 ms for 200).
+LINE_STYLES = ("line", "tube")
+
+
+def draw_polyline(
+    scene: mujoco.MjvScene, points: np.ndarray, rgba: np.ndarray, size: float, style: str = "line"
+) -> int:
+    """Append a polyline to ``scene``: segments joining consecutive points.
+
+    Args:
+        scene: the scene after ``mjv_updateScene``.
+        points: (K, 3) world points, in [m].
+        rgba: (4,) colour in [0, 1].
+        size: line width in [px] for ``style="line"``, capsule radius in [m] for ``"tube"``.
+        style: one of :data:`LINE_STYLES`.
 
     Respects ``scene.maxgeom``: when the free slots do not hold every segment,
-    the polyline is drawn through every n-th point (its ends always kept).
+    the polyline is drawn through fewer points (its ends always kept).
     Returns the number of segments drawn.
     """
+    if style not in LINE_STYLES:
+        raise RenderError(f"unknown line style {style!r}; choose one of {', '.join(LINE_STYLES)}")
+    kind = mujoco.mjtGeom.mjGEOM_LINE if style == "line" else mujoco.mjtGeom.mjGEOM_CAPSULE
     free = scene.maxgeom - scene.ngeom
     if free <= 0:
         return 0
@@ -214,8 +260,8 @@ def draw_polyline(scene: mujoco.MjvScene, points: np.ndarray, rgba: np.ndarray, 
     zero = np.zeros(3)
     for a, b in zip(pts[:-1], pts[1:], strict=True):
         geom = scene.geoms[scene.ngeom]
-        mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, zero, zero, mat, rgba)
-        mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, radius, a, b)
+        mujoco.mjv_initGeom(geom, kind, zero, zero, mat, rgba)
+        mujoco.mjv_connector(geom, kind, size, a, b)
         scene.ngeom += 1
     return len(pts) - 1
 
@@ -236,8 +282,14 @@ class VideoRecorder:
         polylines: ``{name: (K, 3)}`` world points in [m] drawn into every frame
             (e.g. the predicted robot trajectory, the reference signature).
         colors: ``{name: RGB or RGBA}`` in [0, 1]; others take :data:`PALETTE`.
-        line_radius: radius of the drawn capsules, in [m] (3 mm: about one pixel
-            at 1 m from the camera at 640x480, visible but not hiding objects).
+        line_style: ``"line"`` (GL lines, fast) or ``"tube"`` (shaded capsules
+            that catch light and cast shadows in the pretty preset), :data:`LINE_STYLES`.
+        line_width: width of ``"line"`` polylines, in [px] (3 px: visible at
+            640x480 without hiding objects).
+        line_radius: radius of ``"tube"`` polylines, in [m] (3 mm: about one
+            pixel at 1 m from the camera at 640x480).
+        simplify_tol: polylines are thinned to the points that keep them within
+            this distance, in [m] (:func:`simplify_polyline`; 0 keeps every point).
 
     Raises:
         RenderError: unknown camera, bad size, suffix, preset, polyline or
@@ -256,7 +308,10 @@ class VideoRecorder:
         preset: str = "fast",
         polylines: Mapping[str, Any] | None = None,
         colors: Mapping[str, Any] | None = None,
+        line_style: str = "line",
+        line_width: float = 3.0,
         line_radius: float = 0.003,
+        simplify_tol: float = 0.0005,
     ) -> None:
         self._renderer = None
         self._writer = None
@@ -272,14 +327,22 @@ class VideoRecorder:
             raise RenderError(f"MP4 (yuv420p) needs an even width and height, got {width}x{height}")
         if not (np.isfinite(fps) and fps > 0):
             raise RenderError(f"fps must be a positive number of frames per second, got {fps}")
+        if line_style not in LINE_STYLES:
+            raise RenderError(f"unknown line_style {line_style!r}; choose one of {', '.join(LINE_STYLES)}")
+        if not (np.isfinite(line_width) and line_width > 0):
+            raise RenderError(f"line_width must be a positive number of pixels, got {line_width}")
         if not (np.isfinite(line_radius) and line_radius > 0):
             raise RenderError(f"line_radius must be a positive length in [m], got {line_radius}")
+        if not (np.isfinite(simplify_tol) and simplify_tol >= 0):
+            raise RenderError(f"simplify_tol must be a length >= 0 in [m], got {simplify_tol}")
         _check_preset(preset)
         self.model = model
         self.camera = camera
         self.camera_id = _camera_id(model, camera)
         self.width, self.height, self.fps, self.preset = int(width), int(height), float(fps), preset
-        self.line_radius = float(line_radius)
+        self.line_style = line_style
+        self._line_size = float(line_width if line_style == "line" else line_radius)
+        self.simplify_tol = float(simplify_tol)
         self._colors = dict(colors or {})
         self.polylines: dict[str, np.ndarray] = {}
         self._rgba: dict[str, np.ndarray] = {}
@@ -321,7 +384,8 @@ class VideoRecorder:
         1000 segments); longer ones set later are drawn through fewer points
         (:func:`draw_polyline`).
         """
-        lines = {str(k): _as_polyline(str(k), v) for k, v in polylines.items()}
+        tol = self.simplify_tol
+        lines = {str(k): simplify_polyline(_as_polyline(str(k), v), tol) for k, v in polylines.items()}
         for name in lines:
             if name not in self._rgba:
                 c = self._colors.get(name, PALETTE[len(self._rgba) % len(PALETTE)])
@@ -335,7 +399,7 @@ class VideoRecorder:
         r = self._renderer
         mujoco.mjv_updateScene(self.model, data, self._option, None, self._cam, mujoco.mjtCatBit.mjCAT_ALL, r.scene)
         for name, pts in self.polylines.items():
-            draw_polyline(r.scene, pts, self._rgba[name], self.line_radius)
+            draw_polyline(r.scene, pts, self._rgba[name], self._line_size, self.line_style)
         return r.render()
 
     def capture(self, data: mujoco.MjData) -> np.ndarray:
@@ -467,6 +531,8 @@ __all__ = [
     "VideoRecorder",
     "camera_names",
     "draw_polyline",
+    "simplify_polyline",
+    "LINE_STYLES",
     "observer",
     "render_fps",
 ]

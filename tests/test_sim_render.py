@@ -124,6 +124,8 @@ def test_unknown_camera_lists_the_cameras(sim, tmp_path):
         ("x.mp4", {"width": 161}, "even"),
         ("x.mp4", {"preset": "ugly"}, "preset"),
         ("x.mp4", {"fps": 0}, "fps"),
+        ("x.mp4", {"line_style": "dotted"}, "line_style"),
+        ("x.mp4", {"simplify_tol": -1.0}, "simplify_tol"),
         ("x.mp4", {"polylines": {"p": np.zeros((1, 3))}}, "polyline"),
         ("x.mp4", {"polylines": {"p": np.zeros((3, 3))}, "colors": {"p": (2, 0, 0)}}, "colour"),
     ],
@@ -146,7 +148,8 @@ def _project(model, data, cam: int, p: np.ndarray) -> tuple[float, float]:
     return W / 2 + f * rel[0] / -rel[2], H / 2 - f * rel[1] / -rel[2]
 
 
-def test_polyline_changes_the_image_where_drawn(sim, tmp_path):
+@pytest.mark.parametrize("style", render.LINE_STYLES)
+def test_polyline_changes_the_image_where_drawn(sim, tmp_path, style):
     model, data = sim
     line = np.array([[-0.3, -0.3, 0.02], [0.3, -0.3, 0.02]])  # in front of the cup, across the floor
     with render.VideoRecorder(model, tmp_path / "a.mp4", width=W, height=H) as plain:
@@ -158,6 +161,8 @@ def test_polyline_changes_the_image_where_drawn(sim, tmp_path):
         height=H,
         polylines={"path": line},
         colors={"path": (1, 0, 0)},
+        line_style=style,
+        line_width=4,
         line_radius=0.01,
     ) as drawn:
         b = drawn.render(data).astype(int)
@@ -178,10 +183,26 @@ def test_polylines_respect_maxgeom(sim):
     scene = mujoco.MjvScene(model, maxgeom=model.ngeom + 10)
     mujoco.mjv_updateScene(model, data, mujoco.MjvOption(), None, mujoco.MjvCamera(), mujoco.mjtCatBit.mjCAT_ALL, scene)
     before = scene.ngeom
-    drawn = render.draw_polyline(scene, np.linspace([0, 0, 0], [1, 0, 0], 200), np.ones(4, np.float32), 0.002)
+    drawn = render.draw_polyline(scene, np.linspace([0, 0, 0], [1, 0, 0], 200), np.ones(4, np.float32), 2.0)
     assert scene.ngeom <= scene.maxgeom
     assert drawn == scene.ngeom - before and 0 < drawn <= 10
-    assert render.draw_polyline(scene, np.zeros((5, 3)), np.ones(4, np.float32), 0.002) == 0  # full
+    assert render.draw_polyline(scene, np.zeros((5, 3)), np.ones(4, np.float32), 2.0) == 0  # full
+    with pytest.raises(render.RenderError, match="style"):
+        render.draw_polyline(scene, np.zeros((5, 3)), np.ones(4, np.float32), 2.0, style="dotted")
+
+
+def test_simplify_polyline_keeps_the_shape():
+    from sim.predicates import trace_error
+
+    straight = np.linspace([0.0, 0, 0], [1.0, 0.5, 0.2], 200)
+    assert len(render.simplify_polyline(straight, 1e-4)) == 2
+    s = np.linspace(0, 1, 300)
+    curve = np.stack([s, 0.05 * np.sin(12 * s), 0.02 * s], axis=1)
+    thin = render.simplify_polyline(curve, 5e-4)
+    assert 3 < len(thin) < 100
+    assert np.array_equal(thin[[0, -1]], curve[[0, -1]])
+    assert trace_error(curve, thin)["trace_to_ref_max"] <= 5e-4 + 1e-12  # every original point within tol
+    assert len(render.simplify_polyline(curve, 0.0)) == len(curve)
 
 
 def test_observer_captures_at_its_rate(sim, tmp_path):
