@@ -271,7 +271,10 @@ class VideoRecorder:
 
     Args:
         model: the compiled model (its off-screen buffer grows if smaller than the image).
-        path: output file; ``.mp4`` (H.264 via imageio-ffmpeg, yuv420p) or ``.gif``.
+        path: output file; ``.mp4`` (H.264 via imageio-ffmpeg, yuv420p, streamed to
+            ffmpeg) or ``.gif`` (Pillow keeps every frame in memory until
+            :meth:`close`, about 0.9 MB a frame at 640x480, and merges identical
+            consecutive frames into one longer frame: meant for short clips).
         camera: a camera name of the model (``"overview"``, ``"top"``, ...) or an
             id (-1: the free camera).
         width, height: image size in pixels (even numbers for MP4: yuv420p halves
