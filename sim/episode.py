@@ -118,6 +118,7 @@ class Episode:
             [m.actuator(f"{_scene.ROBOT_PREFIX}servo_{n.split('/')[-1]}").id for n in _scene.ARM_JOINTS]
         )
         self._kv_over_kp = -m.actuator_biasprm[self._arm_act, 2] / m.actuator_gainprm[self._arm_act, 0]
+        self._servo_q = self.data.ctrl[self._arm_act].copy()  # arm position targets, in [rad]
         self._finger_act = np.array([m.actuator(n).id for n in _scene.FINGER_JOINTS])
         self._free = [(o.name, m.joint(o.name).qposadr[0]) for o in scene.objects if not o.fixed]
         self._centre_site = {o.name: m.site(f"{o.name}/center").id for o in scene.objects if o.kind != "pen"}
@@ -232,11 +233,11 @@ class Episode:
         """The IK of ``site``, its configuration set to the arm's current servo targets."""
         ik = self._ik.get(site)
         if ik is None:
-            ik = ArmIK(self.scene, site, self.data.ctrl[self._arm_act].copy(), self.control_dt)
+            ik = ArmIK(self.scene, site, self._servo_q.copy(), self.control_dt)
             self._ik[site] = ik
         else:
             q = ik.configuration.q.copy()
-            q[ik._arm_qadr] = self.data.ctrl[self._arm_act]
+            q[ik._arm_qadr] = self._servo_q
             ik.configuration.update(q)
         return ik
 
@@ -311,6 +312,7 @@ class Episode:
                 break
             # position servo with velocity feed-forward: kp (q* + kv/kp v* - q) - kv qdot = kp (q* - q) + kv (v* - qdot)
             d.ctrl[self._arm_act] = q_target + self._kv_over_kp * ik.qdot_arm
+            self._servo_q[:] = q_target
             d.ctrl[self._finger_act] = _scene.FINGER_CLOSE if closed[k] else _scene.FINGER_OPEN
             if closed[k] and not was_closed:
                 held = self._nearest_object(d.site_xpos[self.pinch_site_id])
@@ -341,6 +343,7 @@ class Episode:
                 self._ee_t.append(self.time - t_plan0)
                 self._trace.append(site_now.copy())
                 self._trace_contact.append(tool and self._tool_touching())
+        d.ctrl[self._arm_act] = self._servo_q  # hold the last target, without velocity feed-forward
         if track_err:
             e = np.asarray(track_err[n_app:] if len(track_err) > n_app else track_err)
             self.info["tracking_error_max_m"] = float(e.max())
@@ -404,7 +407,7 @@ class Episode:
 
     @property
     def ee_times(self) -> np.ndarray:
-        """(K,) times of :attr:`ee_trajectory` from the plan's start (after any approach), in [s]."""
+        """(K,) times of :attr:`ee_trajectory` from the start of their plan (after any approach), in [s]."""
         return np.asarray(self._ee_t)
 
     def object_pose(self, name: str) -> np.ndarray:
