@@ -296,7 +296,7 @@ class Episode:
         grace = round(ERROR_GRACE_S / self.control_dt)
         comp = np.zeros(3)
         held: int | None = None
-        was_closed = bool(d.ctrl[self._finger_act[0]] > 0)
+        was_closed = bool(d.ctrl[self._finger_act[0]] > 0.5 * (_scene.FINGER_OPEN + _scene.FINGER_CLOSE))
         for k in range(len(targets)):
             target = targets[k]
             if plan.compensate_in_hand and held is not None:
