@@ -30,6 +30,8 @@ IK_VELOCITY_LIMIT = 0.8
 FRAME_POSITION_COST = 1.0
 FRAME_ORIENTATION_COST = 0.5
 POSTURE_COST = 1e-2
+#: IK joint speed below which a still target counts as reached (the solve is skipped), in [rad/s].
+REST_VELOCITY = 1e-4
 #: Levenberg-Marquardt damping of the IK QP (as passed to mink.solve_ik).
 IK_DAMPING = 1e-3
 #: Time for the fingers to close on an object / to open, in [s] (DESIGN.md).
@@ -137,6 +139,7 @@ class ArmIK:
         #: last IK velocity (nv,), in [rad/s]
         self.velocity = np.zeros(self.model.nv)
         self._bl = np.zeros(0)
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def qdot_arm(self) -> np.ndarray:
@@ -157,11 +160,22 @@ class ArmIK:
 
         The QP is mink's (:func:`mink.build_ik`), solved with daqp directly (what
         :func:`mink.solve_ik` does, minus its per-call limit check and the
-        qpsolvers wrapper, which cost more than the solve).
+        qpsolvers wrapper, which cost more than the solve). When the target has
+        not moved and the last IK speed is below :data:`REST_VELOCITY`, the
+        solve is skipped and the targets held.
 
         Raises:
             mink.NoSolutionFound: the QP has no solution (the caller turns it into a failure).
         """
+        if (
+            self._last is not None
+            and np.array_equal(pos, self._last[0])
+            and np.array_equal(rot, self._last[1])
+            and float(np.abs(self.velocity).max()) < REST_VELOCITY
+        ):
+            self.velocity[:] = 0.0  # converged on a still target: the QP would return (almost) zero
+            return self.q_arm
+        self._last = (np.array(pos, dtype=float), np.array(rot, dtype=float))
         self.frame_task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rot), pos))
         problem = mink.build_ik(self.configuration, self.tasks, self.dt, IK_DAMPING, self.limits)
         x, _, exitflag, _ = daqp.solve(problem.P, problem.q, problem.G, problem.h, self._blower(problem.h.size))
