@@ -111,7 +111,9 @@ class RobotPlan:
         site: which point ``points`` are: ``"pinch"`` (the hand's pinch site),
             ``"tool"`` (the tip of a mounted tool), or ``"held"`` (the centre of
             an object held in a top-down grasp: the pinch target is
-            ``points + held_offset``).
+            ``points + held_offset``; the simulator tracks for it the grasp
+            point ``sim.scene.GRASP_SITE``, the pinch site moved 15 mm onto the
+            symmetry plane of fingers 2-3, at the same height).
         held_offset: (3,) world offset from the held object's centre to the
             pinch site, in [m], used when ``site == "held"``.
         yaw: hand yaw policy: ``"face_base"`` turns the hand so finger 1 faces
