@@ -83,6 +83,7 @@ def test_two_runs_of_one_episode_are_identical():
         return res, seen
 
     a, seen_a = once()
+    S._MODEL_CACHE.clear()  # the second run compiles afresh: a cached model copy must not change anything
     b, seen_b = once()
     assert a.failure is None and a.success and a.predicates == {"stacked": True}
     assert a.physics_steps == b.physics_steps and a.sim_time_s == b.sim_time_s
