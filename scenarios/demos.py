@@ -210,10 +210,10 @@ DEFAULT_SETUPS: tuple[Setup, ...] = (
     Setup("position 3", human_xy=(0.0, -0.35), human_yaw=_HALF_PI,
           robot_xy=(0.0, 0.35), robot_yaw=-_HALF_PI, region=(0.20, 0.0), robot_cup=(0.28, 0.24)),
     Setup("position 4", human_xy=(-0.70, -0.02), human_yaw=0.0,
-          robot_xy=(-0.20, 0.35), robot_yaw=-_HALF_PI, region=(0.25, -0.12),
+          robot_xy=(-0.35, 0.35), robot_yaw=-_HALF_PI, region=(0.25, -0.12),
           robot_cup=(0.26, 0.26)),
     Setup("position 5", human_xy=(0.70, 0.02), human_yaw=np.pi,
-          robot_xy=(0.20, -0.35), robot_yaw=_HALF_PI, region=(0.25, -0.12),
+          robot_xy=(0.35, -0.35), robot_yaw=_HALF_PI, region=(0.25, -0.12),
           robot_cup=(0.26, 0.26)),
 )
 
@@ -263,14 +263,15 @@ def grid_cell(setup: Setup, k: int) -> np.ndarray:
     return setup.human_frame.apply(local)[:2]
 
 
-def check_on_table(point, what: str, setup: Setup, margin: float = 0.04) -> None:
-    """Raise :class:`UnreachableSetupError` when a world point is off the table top."""
+def check_on_table(point, what: str, setup: Setup, margin: float = 0.04, fix: str = "move the placement region"
+                   ) -> None:
+    """Raise :class:`UnreachableSetupError` when a world point is off the table top (``fix``: the hint)."""
     x, y = float(point[0]), float(point[1])
     hx, hy = 0.5 * TABLE_SIZE[0] - margin, 0.5 * TABLE_SIZE[1] - margin
     if abs(x) > hx or abs(y) > hy:
         raise UnreachableSetupError(
             f"{setup.name}: {what} at ({x:.3f}, {y:.3f}) m is off the {TABLE_SIZE[0]} x {TABLE_SIZE[1]} m "
-            f"table (keep |x| <= {hx:.2f}, |y| <= {hy:.2f}); move the placement region"
+            f"table (keep |x| <= {hx:.2f}, |y| <= {hy:.2f}); {fix}"
         )
 
 
@@ -608,17 +609,29 @@ def smooth_window(steps: int, window: Sequence[float]) -> np.ndarray:
 
 
 def shift_robot(robot: np.ndarray, window: Sequence[float], distance: float,
-                rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """The robot trajectory moved by ``distance`` [m] in a random horizontal direction around the task point.
+                rng: np.random.Generator | None = None, *, direction=None) -> tuple[np.ndarray, np.ndarray]:
+    """The robot trajectory moved by ``distance`` [m] horizontally around the task point.
 
-    The shift is blended in and out smoothly over ``window`` (see
-    :func:`smooth_window`), so the robot still picks its own cup and the
-    movement stays executable. Returns the shifted (T, 3) trajectory and the
-    (3,) shift vector.
+    The direction is random (uniform angle from ``rng``) unless ``direction``
+    (a horizontal (2,) or (3,) vector) is given. The shift is blended in and
+    out smoothly over ``window`` (see :func:`smooth_window`), so the robot
+    still picks its own cup and the movement stays executable. Returns the
+    shifted (T, 3) trajectory and the (3,) shift vector.
     """
     robot = np.asarray(robot, dtype=np.float64)
-    phi = rng.uniform(0.0, 2.0 * np.pi)
-    vec = distance * np.array([np.cos(phi), np.sin(phi), 0.0])
+    if direction is None:
+        if rng is None:
+            raise ParameterError("shift_robot: pass rng (a numpy Generator) or an explicit direction")
+        phi = rng.uniform(0.0, 2.0 * np.pi)
+        u = np.array([np.cos(phi), np.sin(phi), 0.0])
+    else:
+        u = np.zeros(3)
+        u[:2] = np.asarray(direction, dtype=np.float64).reshape(-1)[:2]
+        n = float(np.linalg.norm(u))
+        if not np.isfinite(n) or n < 1e-12:
+            raise ParameterError(f"shift_robot: direction must be a non-zero horizontal vector, got {direction!r}")
+        u /= n
+    vec = distance * u
     w = smooth_window(robot.shape[0], window)
     return robot + w[:, None] * vec, vec
 

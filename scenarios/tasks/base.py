@@ -158,7 +158,8 @@ class ViaPointTask(Task):
         from scenarios.demos import Variability
 
         if not isinstance(rng, np.random.Generator):
-            raise TypeError("rng must be a numpy.random.Generator (np.random.default_rng(seed))")
+            raise ParameterError(f"{self.name}: rng must be a numpy.random.Generator (np.random.default_rng(seed)), "
+                                 f"got {type(rng).__name__}")
         var = Variability() if variability is None else variability
         places = self.draw_placements(setup, rng)
         demos = []
@@ -246,15 +247,17 @@ class ViaPointTask(Task):
         return int(_meta(demo, "task_point"))
 
     # -- validity (issue 5) -----------------------------------------------
-    def shifted_robot(self, demo: Demonstration, distance: float, rng: np.random.Generator) -> np.ndarray:
+    def shifted_robot(self, demo: Demonstration, distance: float, rng: np.random.Generator | None = None,
+                      *, direction=None) -> np.ndarray:
         """The demo's robot trajectory moved ``distance`` [m] horizontally around the task point.
 
-        Random direction from ``rng``, blended in and out smoothly over
-        ``meta["shift_window"]`` (:func:`scenarios.demos.shift_robot`).
+        Random direction from ``rng`` unless ``direction`` (horizontal vector)
+        is given, blended in and out smoothly over ``meta["shift_window"]``
+        (:func:`scenarios.demos.shift_robot`).
         """
         from scenarios.demos import shift_robot
 
-        shifted, _ = shift_robot(demo.robot, _meta(demo, "shift_window"), distance, rng)
+        shifted, _ = shift_robot(demo.robot, _meta(demo, "shift_window"), distance, rng, direction=direction)
         return shifted
 
     def shifted_plan(self, demo: Demonstration, distance: float, rng: np.random.Generator) -> RobotPlan:

@@ -5,7 +5,7 @@ object frame; the recording ends at the cup (the recorded point is the cup's
 centre, §5.2). The robot then picks its own cup from a spot near its base
 (pre-grasp 7 cm above, descend, close 1.2 s, lift), carries it over the
 human's cup, lowers it onto it, opens (0.8 s) and retreats 8 cm up. Task
-point: the placement step (the robot's release). Success: the robot's cup
+point: the placement step (the middle of the release dwell). Success: the robot's cup
 rests on the human's and stands upright after release and settling.
 
 Object frame: origin on the table top under the human's cup, yaw = the human
@@ -85,9 +85,9 @@ class Cuppile(ViaPointTask):
         ], speed=style.robot_speed, t_min=0.5)
         robot = D.record(robot_path, None, var)
 
-        D.check_on_table(s_bottom, "the human's cup start", setup)
+        D.check_on_table(s_bottom, "the human's cup start", setup, fix="move Setup.human_cups")
         D.check_on_table(p_bottom, f"cup placement {k}", setup)
-        D.check_on_table(c_bottom, "the robot's cup spot", setup)
+        D.check_on_table(c_bottom, "the robot's cup spot", setup, fix="move Setup.robot_cup")
         D.check_human_reach(setup, P, f"cup placement {k}")
         D.check_clearance(setup, D.carried(human_path, "human_grasp", "human_release"), cup.radius,
                           "the human's cup", [("the robot's cup", c_bottom[:2], cup.radius, D.TABLE_Z + cup.height)])
@@ -107,7 +107,7 @@ class Cuppile(ViaPointTask):
                 {"name": "cup_r", "kind": "cup", "pos": c_bottom.tolist(), "yaw": 0.0},
             ],
             "placements": {"cup_h": p_bottom.tolist(), "cup_r": (p_bottom + up * cup.height).tolist()},
-            "task_point": D.step_of(rev["robot_release"]),
+            "task_point": D.step_of(0.5 * (rev["robot_release"] + rev["robot_release_end"])),
             "shift_window": [rev["robot_lifted"], rev["robot_preplace"], 1.0, 1.0],
             "site": "held",
             "held_offset": list(D.held_offset(cup)),

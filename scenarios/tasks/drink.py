@@ -73,10 +73,10 @@ class Drink(ViaPointTask):
         flick = 0.03 * style.bulge / max(var.curvature, 1e-9)
         # the spout comes in high, the bottle tilts (about the spout, its body swinging away from the cup)
         # before the spout curves down to the rim: the bottle's bottom stays above the table throughout
-        A = rim + u * 0.14 + up * 0.22
-        curve = rim + u * 0.06 + up * 0.11 + side * flick
+        A = rim + u * 0.14 + up * 0.24
+        curve = rim + u * 0.06 + up * 0.13 + side * flick
         pour = rim + u * 0.015 + up * 0.05
-        back = rim + u * 0.12 + up * 0.22
+        back = rim + u * 0.12 + up * 0.24
         length = float(np.hypot(*(A - S)[:2]))
         pour_time = POUR_TIME * (1.0 + 0.2 * rng.uniform(-1.0, 1.0))
         tilt_max = POUR_TILT + POUR_TILT_SPREAD * rng.uniform(-1.0, 1.0)
@@ -103,7 +103,7 @@ class Drink(ViaPointTask):
         ], speed=style.robot_speed, t_min=0.5)
         robot = D.record(robot_path, None, var)
 
-        D.check_on_table(b_bottom, "the bottle's start", setup)
+        D.check_on_table(b_bottom, "the bottle's start", setup, fix="move Setup.human_cups")
         D.check_on_table(c_bottom, f"cup placement {k}", setup)
         D.check_human_reach(setup, pour, f"the pour over cup placement {k}")
         D.check_reach(setup, Cc, f"cup placement {k}", target=True)
@@ -121,7 +121,7 @@ class Drink(ViaPointTask):
                 {"name": "cup", "kind": "cup", "pos": c_bottom.tolist(), "yaw": float(placement.yaw)},
             ],
             "placements": {"bottle": b_bottom.tolist(), "cup": c_bottom.tolist()},
-            "task_point": D.step_of(rev["robot_grasp"]),
+            "task_point": D.step_of(0.5 * (rev["robot_grasp"] + rev["robot_grasp_end"])),
             "shift_window": [0.0, rev["robot_pregrasp"], 1.0, 1.0],
             "site": "held",
             "held_offset": list(D.held_offset(cup)),

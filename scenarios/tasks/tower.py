@@ -108,7 +108,7 @@ class Tower(ViaPointTask):
         robot = D.record(robot_path, None, var)
 
         for i, (s, p) in enumerate(zip(starts, places, strict=True), start=1):
-            D.check_on_table(s, f"the human's cup {i} start", setup)
+            D.check_on_table(s, f"the human's cup {i} start", setup, fix="move Setup.human_cups")
             D.check_on_table(p, f"tower placement {k} (cup {i})", setup)
             D.check_human_reach(setup, p, f"tower placement {k} (cup {i})")
         robot_cup = ("the robot's cup", c_bottom[:2], top.radius, D.TABLE_Z + top.height)
@@ -117,7 +117,7 @@ class Tower(ViaPointTask):
                           "the human's cup 1", [robot_cup, cup2])
         D.check_clearance(setup, D.carried(human_path, "human_grasp2", "human_release2"), cup.radius,
                           "the human's cup 2", [robot_cup])
-        D.check_on_table(c_bottom, "the robot's cup spot", setup)
+        D.check_on_table(c_bottom, "the robot's cup spot", setup, fix="move Setup.robot_cup")
         D.check_reach(setup, C, "the robot's cup spot", target=True)
         D.check_reach(setup, Q, f"tower placement {k}", target=True)
         D.check_reach(setup, robot, f"the robot movement of demonstration {k}")
@@ -137,7 +137,7 @@ class Tower(ViaPointTask):
             ],
             "placements": {"cup1": places[0].tolist(), "cup2": places[1].tolist(),
                            "cup_r": (np.asarray(placement.b) + up * cup.height).tolist()},
-            "task_point": D.step_of(rev["robot_release"]),
+            "task_point": D.step_of(0.5 * (rev["robot_release"] + rev["robot_release_end"])),
             "shift_window": [rev["robot_lifted"], rev["robot_preplace"], rev["robot_retreat"],
                              rev["robot_neutral"]],
             "site": "held",
