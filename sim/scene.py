@@ -5,10 +5,14 @@ dm_control's Kinova Jaco (``JacoArm`` with ``JacoHand`` attached at the wrist),
 composed with :mod:`dm_control.mjcf` at the spec's base pose. The arm's
 velocity actuators are replaced by critically damped position servos
 (kp 2000 on joints 1-3, 500 on 4-6), every arm and hand body is
-gravity-compensated, the fingers keep dm_control's velocity servos (stall at
-about 1 N·m). Contact and solver options are those of DESIGN.md ("Physics
-settings known to work"): elliptic cone, impratio 10, implicitfast, friction 1,
-condim 4 and solref 0.005 1 on the objects.
+gravity-compensated. The fingers get position servos (kp 2 N·m/rad toward a
+target beyond the closed limit, at most 2 N·m; about 1-1.7 N·m on a held cup,
+closing in about 1 s) instead of dm_control's constant-torque velocity servos,
+with which fingers 2-3 push a cup past finger 1 without end; MuJoCo's no-slip
+solver (3 iterations) removes the creep of soft friction in the grasp. Contact
+and solver options are those of DESIGN.md ("Physics settings known to work"):
+elliptic cone, impratio 10, implicitfast, friction 1, condim 4 and solref
+0.005 1 on the objects.
 
 Names in the compiled model: each free object's body and free joint are called
 ``<name>``, its geom ``<name>/body`` (and ``<name>/neck`` for the bottle), its
