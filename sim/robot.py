@@ -1,4 +1,4 @@
-"""The Jaco's controller: mink differential IK into position-servo targets, and the gripper.
+"""The Jaco's controller: mink differential IK into position-servo targets.
 
 IK runs on a kinematic copy of the arm alone (arm + hand + optional tool, same
 base pose, no objects), so it can never move a free object (DESIGN.md). Per
@@ -6,8 +6,11 @@ control step (100 Hz): a FrameTask on the tracked site (position cost 1,
 orientation cost 0.5), a PostureTask (1e-2) toward the home posture, the
 configuration limits and a 0.8 rad/s velocity limit, solved with daqp; the
 IK velocity is integrated into the IK configuration, whose arm joints become
-the position-servo targets of the simulated arm. Only the finger servos and
-real finger contacts hold objects.
+the position-servo targets of the simulated arm, with the IK velocity fed
+forward (``ctrl = q* + (kv / kp) v*``, so the critically damped servos follow a
+moving target without lag). Only the finger servos and real finger contacts
+hold objects. Also: small plan builders (:func:`waypoint_plan`,
+:func:`pick_place_plan`) for tests, benchmarks and scripts.
 """
 
 from __future__ import annotations
