@@ -83,7 +83,8 @@ def test_write_read_round_trip(tmp_path):
     for units in ("Meters", "Millimeters"):
         p = write_motive_csv(tmp_path / f"w_{units}.csv", t, bodies, markers, units=units)
         d = demonstration_from_take(read_motive_csv(p))
-        assert np.allclose(d.human[-1], hand[-1], atol=1e-6) and d.frames["object"].yaw() == pytest.approx(0.4, abs=1e-5)
+        assert np.allclose(d.human[-1], hand[-1], atol=1e-6)
+        assert d.frames["object"].yaw() == pytest.approx(0.4, abs=1e-5)
 
 
 def test_bad_files_raise_data_file_errors(tmp_path):
