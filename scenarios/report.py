@@ -163,6 +163,22 @@ def ordering_sentence(row: dict[str, Any]) -> str:
             f"this {verdict} the thesis ({thesis}: {row['thesis_tp']:.4f} m vs {row['thesis_promp']:.4f} m).")
 
 
+def physics_sentences(summary: dict[str, Any]) -> list[str]:
+    """Per task and protocol: the measured success rates of TP-inference and ProMP, which ranks higher."""
+    out = []
+    for task in sorted(summary.get("tasks", {})):
+        methods = summary["tasks"][task]
+        for proto in ("test1", "test2"):
+            tp = methods.get("tp", {}).get(proto, {}).get("success_rate")
+            pm = methods.get("promp", {}).get(proto, {}).get("success_rate")
+            if tp is None or pm is None:
+                continue
+            who = "TP-inference succeeds more often" if tp > pm else "ProMP succeeds more often" if pm > tp \
+                else "both succeed equally often"
+            out.append(f"- {task}, {_PROTO_LABEL[proto]}: success TP-inference {tp:.2f}, ProMP {pm:.2f}; {who}.")
+    return out
+
+
 # ---------------------------------------------------------------- plots
 def _plt():
     import matplotlib
@@ -312,7 +328,6 @@ def plot_jerk(task: str, position: int, protocol_name: str, methods: Sequence[st
         ax.set_title(f"{m}, {_PROTO_LABEL[protocol_name]}")
     for ax in axes:
         ax.set_xlabel("normalised time")
-        ax.set_yscale("log")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("jerk [m/s^3]")
     fig.suptitle(f"{task}, position {position}: jerk per trajectory")
@@ -366,6 +381,10 @@ def render_markdown(summary: dict[str, Any], plots: dict[str, str], *, command: 
     if measured:
         n_ok = sum(r["agrees"] for r in measured)
         lines += ["", f"The ordering agrees with the thesis in {n_ok} of {len(measured)} measured comparisons."]
+    phys = physics_sentences(summary)
+    if phys:
+        lines += ["", "What the thesis could only guess from the errors (success under 1 cm, failure over 2 cm), "
+                  "physics measured here:", ""] + phys
     lines += ["", "## Failures by reason", ""]
     any_fail = False
     for task, methods in summary.get("tasks", {}).items():

@@ -53,6 +53,9 @@ def test_orderings_agree_and_differ():
     assert rows[("tower", "rmse_m", "test1")]["agrees"] is None
     text = report.ordering_sentence(rows[("cuppile", "rmse_m", "test1")])
     assert "differs from the thesis" in text and "TP-inference lower" in text
+    phys = report.physics_sentences(report.summarize(rs))
+    assert phys == ["- cuppile, Test 1: success TP-inference 1.00, ProMP 1.00; both succeed equally often.",
+                    "- drink, Test 2: success TP-inference 1.00, ProMP 0.00; TP-inference succeeds more often."]
 
 
 def test_report_of_a_fake_sweep(tmp_path, fake_physics):  # noqa: F811
