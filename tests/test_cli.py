@@ -12,12 +12,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_protocol import DESIGN_KEYS, fake_physics  # noqa: F401  (fixture)
+from test_protocol import DESIGN_KEYS, fake_physics, fake_task  # noqa: F401  (fixtures)
 
 from scenarios import protocol
 from scenarios.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.usefixtures("fake_task")
 
 
 def _one_error_line(capsys, code, argv, match):

@@ -64,7 +64,16 @@ class FakeTask(Task):
         return {"on_top": lambda ep: True}
 
 
-_REGISTRY.setdefault(FakeTask.name, FakeTask)
+@pytest.fixture
+def fake_task(monkeypatch):
+    """Register FakeTask for one test only (other test files list the real tasks)."""
+    import scenarios.tasks  # noqa: F401  (the real tasks first)
+
+    monkeypatch.setitem(_REGISTRY, FakeTask.name, FakeTask)
+    return FakeTask
+
+
+pytestmark = pytest.mark.usefixtures("fake_task")
 
 
 def fake_execute(task, demo, robot, gripper, seed=0, video=None, **kw):
@@ -86,7 +95,7 @@ def fake_execute(task, demo, robot, gripper, seed=0, video=None, **kw):
 
 
 @pytest.fixture
-def fake_physics(monkeypatch):
+def fake_physics(monkeypatch, fake_task):
     monkeypatch.setattr(scenarios.demos, "execute_trajectory", fake_execute)
 
 

@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from test_protocol import fake_physics  # noqa: F401  (fixture)
+from test_protocol import fake_physics, fake_task  # noqa: F401  (fixtures)
 
 from scenarios import report
 from scenarios.sweep import plan_sweep, run_sweep
