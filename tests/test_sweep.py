@@ -235,3 +235,13 @@ def test_duplicate_specs_run_once(tmp_path):
     res = run_sweep(specs + specs, tmp_path, workers=1, progress=False, episode_fn=fake_episode)
     assert len(res) == 2 * len(specs)  # one result per spec asked, the same object twice
     assert len((tmp_path / "results.jsonl").read_text().splitlines()) == len(specs)
+
+
+@pytest.mark.slow
+def test_real_episodes_identical_on_one_and_two_workers(tmp_path, monkeypatch):
+    monkeypatch.setenv("MUJOCO_GL", "egl")
+    specs = plan_sweep(["cuppile"], ["tp", "promp"], ["test2"], positions=[1], demos=[3], seed=1)
+    one = run_sweep(specs, tmp_path / "one", workers=1, progress=False)
+    two = run_sweep(specs, tmp_path / "two", workers=2, progress=False)
+    assert len(one) == 2 and all(r["sim_time_s"] > 1.0 and r["failure"] is None for r in one)
+    assert _strip(one) == _strip(two)
