@@ -367,6 +367,9 @@ class Variability:
         robot_spread: relative spread of the robot's speed and transport arc.
         start_jitter: uniform jitter of the human's object start spots, in [m].
         noise: std of the marker noise on the human point, in [m].
+        robot_noise: std of marker noise on the demonstrated robot movement, in
+            [m]; 0 by default: the robot trajectory is what the Jaco executes
+            (the oracle), and the sim tracks it as given.
         rate: mocap sampling rate, in [Hz].
     """
 
@@ -384,11 +387,12 @@ class Variability:
     robot_spread: float = 0.1
     start_jitter: float = 0.005
     noise: float = 0.001
+    robot_noise: float = 0.0
     rate: float = MOCAP_RATE
 
     def __post_init__(self) -> None:
         for name in ("overshoot", "heavy_overshoot", "lift", "curvature", "near_distance", "near_curvature",
-                     "big_move_scale", "speed_spread", "robot_spread", "start_jitter", "noise"):
+                     "big_move_scale", "speed_spread", "robot_spread", "start_jitter", "noise", "robot_noise"):
             v = getattr(self, name)
             if not np.isfinite(v) or v < 0:
                 raise ParameterError(f"Variability.{name} must be a finite number >= 0, got {v}")
@@ -544,17 +548,25 @@ def carried(path, start: str, end: str, rate: float = MOCAP_RATE) -> np.ndarray:
 
 
 def record(path: MinJerkPath, rng: np.random.Generator | None, var: Variability,
-           steps: int = DEFAULT_STEPS) -> np.ndarray:
+           steps: int = DEFAULT_STEPS, noise: float | None = None) -> np.ndarray:
     """Sample ``path`` at the mocap rate, add marker noise (if ``rng``), resample to ``steps``.
+
+    ``noise`` is the std in [m] (default ``var.noise``).
 
     Returns:
         (steps, 3) time-normalised trajectory, in [m].
     """
     n = max(int(round(path.duration * var.rate)) + 1, 2)
     x = path.sample(np.linspace(0.0, path.duration, n))
-    if rng is not None and var.noise > 0:
-        x = x + rng.normal(0.0, var.noise, x.shape)
+    sigma = var.noise if noise is None else noise
+    if rng is not None and sigma > 0:
+        x = x + rng.normal(0.0, sigma, x.shape)
     return resample(x, steps)
+
+
+def record_robot(path, rng: np.random.Generator, var: Variability, steps: int = DEFAULT_STEPS) -> np.ndarray:
+    """The demonstrated robot movement: :func:`record` with ``var.robot_noise`` (no draw when 0)."""
+    return record(path, rng if var.robot_noise > 0 else None, var, steps, noise=var.robot_noise)
 
 
 def gripper_schedule(close: float, open_: float | None, steps: int = DEFAULT_STEPS) -> np.ndarray:

@@ -12,7 +12,7 @@ the demonstration's own scene:
 Usage::
 
     python scripts/validate_oracle.py [--tasks cuppile,tower] [--positions 1,2] [--demos 1-9]
-                                      [--seed 0] [--workers 2] [--json out.json]
+                                      [--seed 0] [--workers 2] [--shift-radii 1.5] [--json out.json]
 
 Prints one line per task (success rates, counts, wall time) and the failures
 of the oracle and the successes of the shifted oracle with their reasons.
@@ -47,7 +47,7 @@ def _int_list(text: str) -> list[int]:
     return out
 
 
-def run_one(job: tuple[str, int, int, int]) -> dict:
+def run_one(job: tuple[str, int, int, int, float]) -> dict:
     """Oracle and shifted oracle of one demonstration; a plain dict of the outcome."""
     from threadpoolctl import threadpool_limits
 
@@ -55,7 +55,7 @@ def run_one(job: tuple[str, int, int, int]) -> dict:
     from scenarios.demos import execute_trajectory
     from scenarios.tasks import get_task, task_names
 
-    name, position, k, seed = job
+    name, position, k, seed, radii = job
     with threadpool_limits(1):
         task = get_task(name)
         demo = generate_task_demos(task, [position], seed)[k - 1]
@@ -64,7 +64,7 @@ def run_one(job: tuple[str, int, int, int]) -> dict:
         res = execute_trajectory(task, demo, demo.robot, demo.gripper, seed=seed)
         out["oracle"] = {"success": bool(res.success), "predicates": res.predicates, "failure": res.failure}
         rng = np.random.default_rng([seed, position, k, task_names().index(name)])
-        dist = SHIFT_RADII * task.cup_radius
+        dist = radii * task.cup_radius
         shifted = task.shifted_robot(demo, dist, rng)
         tp = task.task_point(demo)
         vec = shifted[tp] - demo.robot[tp]
@@ -87,6 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--demos", type=_int_list, default=None)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--shift-radii", type=float, default=SHIFT_RADII, help="shift in cup radii (default 1.5)")
     ap.add_argument("--json", default=None, help="write every outcome to this JSON file")
     args = ap.parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -98,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
             if p > task.n_positions:
                 continue
             for k in args.demos or range(1, task.n_demos + 1):
-                jobs.append((name, p, k, args.seed))
+                jobs.append((name, p, k, args.seed, args.shift_radii))
     t0 = time.perf_counter()
     if args.workers > 1:
         with ProcessPoolExecutor(max_workers=args.workers) as pool:
@@ -126,10 +127,12 @@ def main(argv: list[str] | None = None) -> int:
         if r["shifted"]["success"]:
             print(f"  shifted succeeded: {r['task']} p{r['position']} d{r['demo']} "
                   f"(shift at {r['shifted']['angle_from_base_line_deg']:.0f} deg from the base line)")
-    print(f"{len(jobs)} demonstrations, {2 * len(jobs)} episodes, {args.workers} workers, wall {wall:.1f} s")
+    print(f"{len(jobs)} demonstrations, {2 * len(jobs)} episodes, shift {args.shift_radii} cup radii, "
+          f"{args.workers} workers, wall {wall:.1f} s")
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump({"results": results, "wall_s": wall, "workers": args.workers, "seed": args.seed}, fh, indent=1)
+            json.dump({"results": results, "wall_s": wall, "workers": args.workers, "seed": args.seed,
+                       "shift_radii": args.shift_radii}, fh, indent=1)
     return 0 if ok else 1
 
 

@@ -253,3 +253,15 @@ def test_a_user_setup_generates_and_an_unreachable_one_is_refused():
         task.generate_setup(spot, np.random.default_rng(0))
     with pytest.raises(ParameterError, match="Generator"):
         task.generate_setup(mine, 0)
+
+
+def test_variability_parameters_change_the_demonstrations():
+    task = get_task("cuppile")
+    base = task.generate(2, np.random.default_rng(3))
+    noisy = task.generate(2, np.random.default_rng(3), variability=D.Variability(robot_noise=0.001))
+    diff = noisy[0].robot - base[0].robot
+    assert 0.0005 < diff.std() < 0.0015  # the robot's marker noise is opt-in
+    calm = task.generate(2, np.random.default_rng(3), variability=D.Variability(overshoot=0.0, curvature=0.0,
+                                                                                 big_move_prob=0.0))
+    lift = [d.human[:, 2].max() - d.human[-1, 2] for d in calm]
+    assert max(lift) < D.Variability().lift + 0.04  # no overshoot: the lift stays near its nominal clearance

@@ -83,7 +83,7 @@ class Cuppile(ViaPointTask):
             D.Via(Q, stop=True, dwell=0.8, tag="robot_release", time=1.0),
             D.Via(Q + up * 0.08, stop=True, tag="robot_retreat", time=0.8),
         ], speed=style.robot_speed, t_min=0.5)
-        robot = D.record(robot_path, None, var)
+        robot = D.record_robot(robot_path, rng, var)
 
         D.check_on_table(s_bottom, "the human's cup start", setup, fix="move Setup.human_cups")
         D.check_on_table(p_bottom, f"cup placement {k}", setup)

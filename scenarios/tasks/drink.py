@@ -101,7 +101,7 @@ class Drink(ViaPointTask):
             D.Via(Cc, stop=True, dwell=1.2, tag="robot_grasp", time=0.9),
             D.Via(Cc + up * LIFT, stop=True, dwell=HOLD_S + 0.5, tag="robot_lifted", time=1.0),
         ], speed=style.robot_speed, t_min=0.5)
-        robot = D.record(robot_path, None, var)
+        robot = D.record_robot(robot_path, rng, var)
 
         D.check_on_table(b_bottom, "the bottle's start", setup, fix="move Setup.human_cups")
         D.check_on_table(c_bottom, f"cup placement {k}", setup)

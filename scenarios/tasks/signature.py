@@ -134,7 +134,7 @@ class Signature(ViaPointTask):
                               D.Via(sig[-1] + up * PEN_LIFT, stop=True, tag="robot_pen_up", time=0.7)],
                              speed=style.robot_speed)
         robot_path = D.ChainPath([approach, write, lift])
-        robot = D.record(robot_path, None, var)
+        robot = D.record_robot(robot_path, rng, var)
 
         self._check_paper(setup, of, k)
         D.check_human_reach(setup, E, f"signature spot {k}")

@@ -105,7 +105,7 @@ class Tower(ViaPointTask):
             D.Via(Q + up * 0.08, stop=True, tag="robot_retreat", time=0.8),
             D.Via(R, stop=True, dwell=0.1, tag="robot_neutral"),
         ], speed=style.robot_speed, t_min=0.5)
-        robot = D.record(robot_path, None, var)
+        robot = D.record_robot(robot_path, rng, var)
 
         for i, (s, p) in enumerate(zip(starts, places, strict=True), start=1):
             D.check_on_table(s, f"the human's cup {i} start", setup, fix="move Setup.human_cups")
