@@ -18,8 +18,12 @@ the same difficulties. This module holds the machinery every task shares:
   acceleration at every via-point, optional stops and dwells (grasp, release).
 * :func:`record`: sample a path at the mocap rate, add marker noise, resample to
   ``T = 200`` time-normalised steps (tpinfer.resample).
-* :func:`check_reach`: the Jaco's reach test; an unreachable setup raises
-  :class:`UnreachableSetupError` naming the point.
+* :func:`check_reach`, :func:`check_on_table`, :func:`check_human_reach`,
+  :func:`check_clearance`: a setup whose targets are out of the Jaco's (or
+  the human's) reach, off the table, or whose carried cups would run through
+  a standing object raises :class:`UnreachableSetupError` naming the point.
+* :class:`PolylinePath`, :class:`ChainPath`: a fixed polyline (the signature)
+  on a min-jerk time law, and paths played one after the other.
 * :func:`shift_robot`: the oracle moved by a distance at the task point (the
   validity check of issue 5).
 * :func:`execute_trajectory`: play any robot trajectory in the scene of a
@@ -175,7 +179,7 @@ class Setup:
 
     @property
     def human_seat(self) -> tuple[float, float, float]:
-        """Where the human sits (0.3 m behind the table edge, at shoulder height)."""
+        """Where the human sits: 0.3 m behind the table edge, 0.45 m above the table top (shoulder), in [m]."""
         p = self.human_frame.apply([-0.30, 0.0, 0.45])
         return (float(p[0]), float(p[1]), float(p[2]))
 
@@ -541,6 +545,66 @@ class MinJerkPath:
         return {k: v / self.duration for k, v in self.events.items()}
 
 
+# --------------------------------------------------------------------------- composite paths
+
+class PolylinePath:
+    """A fixed polyline traversed with a minimum-jerk time law over its arc length.
+
+    Args:
+        points: (K, 3) world points, in [m].
+        duration: traversal time, in [s].
+    """
+
+    def __init__(self, points, duration: float) -> None:
+        pts = np.asarray(points, dtype=np.float64)
+        if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] < 2 or duration <= 0:
+            raise ParameterError("PolylinePath: needs (K, 3) points with K >= 2 and a positive duration")
+        self._pts = pts
+        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        self._s = np.concatenate([[0.0], np.cumsum(seg)])
+        self.duration = float(duration)
+        self.events: dict[str, float] = {}
+
+    @property
+    def length(self) -> float:
+        """Arc length, in [m]."""
+        return float(self._s[-1])
+
+    def sample(self, t) -> np.ndarray:
+        u = np.clip(np.asarray(t, dtype=np.float64) / self.duration, 0.0, 1.0)
+        s = (10 * u**3 - 15 * u**4 + 6 * u**5) * self._s[-1]
+        return np.stack([np.interp(s, self._s, self._pts[:, d]) for d in range(3)], axis=1)
+
+
+class ChainPath:
+    """Paths played one after the other (each must start where the previous one ends)."""
+
+    def __init__(self, parts: Sequence) -> None:
+        self.parts = list(parts)
+        self._t0 = np.concatenate([[0.0], np.cumsum([p.duration for p in self.parts])])
+        self.duration = float(self._t0[-1])
+        self.events: dict[str, float] = {}
+        for p, t0 in zip(self.parts, self._t0, strict=False):
+            for k, v in p.events.items():
+                self.events[k] = float(t0 + v)
+
+    def sample(self, t) -> np.ndarray:
+        t = np.clip(np.asarray(t, dtype=np.float64), 0.0, self.duration)
+        out = np.empty((t.size, 3))
+        idx = np.clip(np.searchsorted(self._t0, t, side="right") - 1, 0, len(self.parts) - 1)
+        for i, p in enumerate(self.parts):
+            m = idx == i
+            if m.any():
+                out[m] = p.sample(t[m] - self._t0[i])
+        return out
+
+    def fractions(self) -> dict[str, float]:
+        """Event times as fractions of the duration."""
+        return {k: v / self.duration for k, v in self.events.items()}
+
+
+# --------------------------------------------------------------------------- recording
+
 def carried(path, start: str, end: str, rate: float = MOCAP_RATE) -> np.ndarray:
     """(K, 3) samples of ``path`` between its events ``start`` and ``end`` (a carry), in [m]."""
     t0, t1 = path.events[start], path.events[end]
@@ -696,60 +760,3 @@ def execute_trajectory(task, demo, robot, gripper, seed: int = 0, video: str | N
     res.info.setdefault("seed", int(seed))
     return res
 
-
-# --------------------------------------------------------------------------- composite paths
-
-class PolylinePath:
-    """A fixed polyline traversed with a minimum-jerk time law over its arc length.
-
-    Args:
-        points: (K, 3) world points, in [m].
-        duration: traversal time, in [s].
-    """
-
-    def __init__(self, points, duration: float) -> None:
-        pts = np.asarray(points, dtype=np.float64)
-        if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] < 2 or duration <= 0:
-            raise ParameterError("PolylinePath: needs (K, 3) points with K >= 2 and a positive duration")
-        self._pts = pts
-        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-        self._s = np.concatenate([[0.0], np.cumsum(seg)])
-        self.duration = float(duration)
-        self.events: dict[str, float] = {}
-
-    @property
-    def length(self) -> float:
-        """Arc length, in [m]."""
-        return float(self._s[-1])
-
-    def sample(self, t) -> np.ndarray:
-        u = np.clip(np.asarray(t, dtype=np.float64) / self.duration, 0.0, 1.0)
-        s = (10 * u**3 - 15 * u**4 + 6 * u**5) * self._s[-1]
-        return np.stack([np.interp(s, self._s, self._pts[:, d]) for d in range(3)], axis=1)
-
-
-class ChainPath:
-    """Paths played one after the other (each must start where the previous one ends)."""
-
-    def __init__(self, parts: Sequence) -> None:
-        self.parts = list(parts)
-        self._t0 = np.concatenate([[0.0], np.cumsum([p.duration for p in self.parts])])
-        self.duration = float(self._t0[-1])
-        self.events: dict[str, float] = {}
-        for p, t0 in zip(self.parts, self._t0, strict=False):
-            for k, v in p.events.items():
-                self.events[k] = float(t0 + v)
-
-    def sample(self, t) -> np.ndarray:
-        t = np.clip(np.asarray(t, dtype=np.float64), 0.0, self.duration)
-        out = np.empty((t.size, 3))
-        idx = np.clip(np.searchsorted(self._t0, t, side="right") - 1, 0, len(self.parts) - 1)
-        for i, p in enumerate(self.parts):
-            m = idx == i
-            if m.any():
-                out[m] = p.sample(t[m] - self._t0[i])
-        return out
-
-    def fractions(self) -> dict[str, float]:
-        """Event times as fractions of the duration."""
-        return {k: v / self.duration for k, v in self.events.items()}

@@ -26,7 +26,9 @@ Demonstration conventions of the generated tasks (:class:`ViaPointTask`):
   each object, world [m]), ``task_point`` (step index), ``shift_window``
   (``[a0, a1, b0, b1]`` fractions of the robot movement, see
   :func:`scenarios.demos.smooth_window`), ``site`` and ``held_offset`` of the
-  robot plan, and for Drink ``tilt`` (200 values, [rad]) and ``pour_target``.
+  robot plan, ``style`` (``big_move``, ``overshoot_m``: this demonstration's
+  draw of the human variability), and for Drink ``tilt`` (200 values, [rad])
+  and ``pour_target``.
 * After its recording ends the human replay withdraws the hand (0.8 s, up and
   back towards the human) so the hand leaves the workspace before the robot
   moves; that withdrawal is not part of ``demo.human``.
