@@ -371,6 +371,11 @@ class Variability:
         robot_spread: relative spread of the robot's speed and transport arc.
         start_jitter: uniform jitter of the human's object start spots, in [m].
         noise: std of the marker noise on the human point, in [m].
+        timing: relative spread of each segment's time and each pause of the
+            human (its own rhythm: the same path at a different pace, so the
+            events fall at different normalised times between demonstrations).
+        robot_timing: the same for the demonstrated robot movement (its
+            pauses only lengthen: closing and opening need their time).
         robot_noise: std of marker noise on the demonstrated robot movement, in
             [m]; 0 by default: the robot trajectory is what the Jaco executes
             (the oracle), and the sim tracks it as given.
@@ -391,12 +396,15 @@ class Variability:
     robot_spread: float = 0.1
     start_jitter: float = 0.005
     noise: float = 0.001
+    timing: float = 0.3
+    robot_timing: float = 0.15
     robot_noise: float = 0.0
     rate: float = MOCAP_RATE
 
     def __post_init__(self) -> None:
         for name in ("overshoot", "heavy_overshoot", "lift", "curvature", "near_distance", "near_curvature",
-                     "big_move_scale", "speed_spread", "robot_spread", "start_jitter", "noise", "robot_noise"):
+                     "big_move_scale", "speed_spread", "robot_spread", "start_jitter", "noise", "robot_noise",
+                     "timing", "robot_timing"):
             v = getattr(self, name)
             if not np.isfinite(v) or v < 0:
                 raise ParameterError(f"Variability.{name} must be a finite number >= 0, got {v}")
@@ -404,8 +412,8 @@ class Variability:
             raise ParameterError(f"Variability.big_move_prob must lie in [0, 1], got {self.big_move_prob}")
         if self.speed <= 0 or self.robot_speed <= 0 or self.rate < 10:
             raise ParameterError("Variability: speed and robot_speed must be > 0 [m/s] and rate >= 10 [Hz]")
-        if self.speed_spread >= 1 or self.robot_spread >= 1:
-            raise ParameterError("Variability: speed_spread and robot_spread must be < 1")
+        if max(self.speed_spread, self.robot_spread, self.timing, self.robot_timing) >= 1:
+            raise ParameterError("Variability: speed_spread, robot_spread, timing and robot_timing must be < 1")
 
 
 @dataclass(frozen=True)
@@ -488,9 +496,13 @@ class MinJerkPath:
         vias: the via-points, at least two.
         speed: speed used to time segments without an explicit ``time``, in [m/s].
         t_min: minimum time of a segment, in [s].
+        timing: optional ``(segment_scale (n-1,), dwell_scale (n,))`` factors on
+            the segment times and dwells (a demonstration's own rhythm, see
+            :func:`draw_timing`).
     """
 
-    def __init__(self, vias: Sequence[Via], speed: float, t_min: float = 0.3) -> None:
+    def __init__(self, vias: Sequence[Via], speed: float, t_min: float = 0.3,
+                 timing: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         if len(vias) < 2:
             raise ParameterError("MinJerkPath: needs at least two via-points")
         if speed <= 0:
@@ -504,33 +516,42 @@ class MinJerkPath:
         for i in range(1, n):
             v = self.vias[i]
             seg_T[i - 1] = v.time if v.time is not None else t_min + np.linalg.norm(pts[i] - pts[i - 1]) / speed
+        dwell = np.array([v.dwell for v in self.vias], dtype=np.float64)
+        if timing is not None:
+            seg_scale, dwell_scale = (np.asarray(x, dtype=np.float64) for x in timing)
+            if seg_scale.shape != (n - 1,) or dwell_scale.shape != (n,) or not (
+                    np.all(seg_scale > 0) and np.all(dwell_scale >= 0)):
+                raise ParameterError(f"MinJerkPath: timing needs ({n - 1},) positive segment and ({n},) "
+                                     "non-negative dwell factors")
+            seg_T = seg_T * seg_scale
+            dwell = dwell * dwell_scale
         vel = np.zeros_like(pts)
         for i in range(1, n - 1):
-            if not self.vias[i].stop and self.vias[i].dwell == 0.0:
+            if not self.vias[i].stop and dwell[i] == 0.0:
                 vel[i] = (pts[i + 1] - pts[i - 1]) / (seg_T[i - 1] + seg_T[i])
         # timeline: arrive at via i at t_arr[i], leave at t_arr[i] + dwell
         t_arr = np.zeros(n)
-        t = self.vias[0].dwell
+        t = dwell[0]
         self.events: dict[str, float] = {}
         for i in range(n):
             if i > 0:
                 t += seg_T[i - 1]
                 t_arr[i] = t
-                t += self.vias[i].dwell
+                t += dwell[i]
             tag = self.vias[i].tag
             if tag:
                 self.events[tag] = float(t_arr[i])
-                if self.vias[i].dwell > 0:
-                    self.events[tag + "_end"] = float(t_arr[i] + self.vias[i].dwell)
+                if dwell[i] > 0:
+                    self.events[tag + "_end"] = float(t_arr[i] + dwell[i])
         self.duration = float(t)
-        self._pts, self._vel, self._T, self._t_arr = pts, vel, seg_T, t_arr
+        self._pts, self._vel, self._T, self._t_arr, self._dwell = pts, vel, seg_T, t_arr, dwell
 
     def sample(self, t) -> np.ndarray:
         """Positions (K, 3) at times ``t`` (K,) in [s], clamped to [0, duration]."""
         t = np.clip(np.asarray(t, dtype=np.float64), 0.0, self.duration)
         out = np.repeat(self._pts[:1], t.size, axis=0)
         for i in range(len(self._pts)):
-            leave = self._t_arr[i] + self.vias[i].dwell
+            leave = self._t_arr[i] + self._dwell[i]
             out[t >= self._t_arr[i]] = self._pts[i]
             if i + 1 < len(self._pts):
                 m = (t >= leave) & (t < self._t_arr[i + 1])
@@ -543,6 +564,32 @@ class MinJerkPath:
     def fractions(self) -> dict[str, float]:
         """Event times as fractions of the duration."""
         return {k: v / self.duration for k, v in self.events.items()}
+
+
+def draw_timing(n: int, rng: np.random.Generator, spread: float, *, robot: bool = False
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Per-segment and per-dwell time factors of a path of ``n`` via-points (a demonstration's rhythm).
+
+    Segment factors are ``U(1 - spread, 1 + spread)``; dwell factors the same
+    for the human, ``U(1, 1 + spread)`` for the robot, whose dwells (closing
+    1.2 s, opening 0.8 s) are minimums. Always ``2n - 1`` draws.
+    """
+    seg = 1.0 + spread * rng.uniform(-1.0, 1.0, n - 1)
+    u = rng.uniform(-1.0, 1.0, n)
+    dwell = 1.0 + spread * (0.5 * (u + 1.0) if robot else u)
+    return seg, dwell
+
+
+def human_path(vias: Sequence[Via], speed: float, rng: np.random.Generator, var: Variability,
+               t_min: float = 0.3) -> MinJerkPath:
+    """A human movement through ``vias`` with its own rhythm (:func:`draw_timing` with ``var.timing``)."""
+    return MinJerkPath(vias, speed, t_min, timing=draw_timing(len(vias), rng, var.timing))
+
+
+def robot_path(vias: Sequence[Via], speed: float, rng: np.random.Generator, var: Variability,
+               t_min: float = 0.5) -> MinJerkPath:
+    """A demonstrated robot movement through ``vias`` (:func:`draw_timing` with ``var.robot_timing``)."""
+    return MinJerkPath(vias, speed, t_min, timing=draw_timing(len(vias), rng, var.robot_timing, robot=True))
 
 
 # --------------------------------------------------------------------------- composite paths

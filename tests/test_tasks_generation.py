@@ -179,7 +179,7 @@ def test_drink_pours_over_the_cup_and_the_robot_grasps_it(generated):
             bottom[:, :2] += away * (D.BOTTLE_HEIGHT * np.sin(tilt))[:, None]
             bottom[:, 2] -= D.BOTTLE_HEIGHT * np.cos(tilt) + D.BOTTLE_RADIUS * np.sin(tilt)
             tilted = tilt > 0.01
-            assert bottom[tilted, 2].min() > D.TABLE_Z + 0.01
+            assert bottom[tilted, 2].min() > D.TABLE_Z + 0.03
             tp = d.meta["task_point"]
             assert np.linalg.norm(d.robot[tp] - of.apply([0, 0, D.CUP.centre])) < 1e-3
             assert d.gripper[tp] == 1.0 and d.gripper[-1] == 1.0 and d.robot[-1, 2] > d.robot[tp, 2] + 0.1
@@ -208,21 +208,22 @@ def test_signature_is_written_in_the_object_frame(generated):
 # ----------------------------------------------------------------------------- variability and setups
 
 def test_near_placements_get_curvier_shorter_paths():
-    """§6.1.1: the middle (near) placements have short, curvy human paths."""
-    task = get_task("cuppile")
-    near, far, lengths_near, lengths_far = [], [], [], []
-    for seed in range(12):
-        for d in task.generate(3, np.random.default_rng(seed)):
-            row = (d.meta["demo"] - 1) // 3
-            xy = d.human[:, :2]
-            chord = xy[-1] - xy[0]
-            L = np.linalg.norm(chord)
-            u, rel = chord / L, xy - xy[0]
-            lateral = np.abs(u[0] * rel[:, 1] - u[1] * rel[:, 0])
-            (near if row == 0 else far if row == 2 else []).append(lateral.max() / L)
-            (lengths_near if row == 0 else lengths_far if row == 2 else []).append(L)
-    assert np.mean(lengths_near) < np.mean(lengths_far)
-    assert np.mean(near) > 1.2 * np.mean(far)
+    """§6.1.1: near placements (short paths) have curvier human paths than far ones."""
+    task, var = get_task("cuppile"), D.Variability()
+    near, far = [], []
+    for seed in range(10):
+        for p in (1, 3):
+            for d in task.generate(p, np.random.default_rng(seed)):
+                if d.meta["style"]["big_move"]:
+                    continue
+                xy = d.human[:, :2]
+                chord = xy[-1] - xy[0]
+                L = np.linalg.norm(chord)
+                u, rel = chord / L, xy - xy[0]
+                bulge = np.abs(u[0] * rel[:, 1] - u[1] * rel[:, 0]).max() / L  # largest sideways excursion / length
+                (near if L < var.near_distance else far).append(bulge)
+    assert len(near) > 10 and len(far) > 10
+    assert np.mean(near) > 1.3 * np.mean(far)
 
 
 def test_light_cups_overshoot_more_than_the_bottle():

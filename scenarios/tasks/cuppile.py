@@ -56,12 +56,12 @@ class Cuppile(ViaPointTask):
         length = float(np.hypot(*(P - S)[:2]))
         frac = 0.3 + 0.15 * rng.uniform()
         peak = D.bulge_point(S, P, frac, var.lift + style.overshoot, style.bulge_for(length, var))
-        human_path = D.MinJerkPath([
+        human_path = D.human_path([
             D.Via(S, stop=True, dwell=0.15, tag="human_grasp"),
             D.Via(peak),
             D.Via(P + up * 0.03),
             D.Via(P, stop=True, dwell=0.15, tag="human_release"),
-        ], speed=style.speed, t_min=0.35)
+        ], style.speed, rng, var, t_min=0.35)
         human = D.record(human_path, rng, var)
 
         # -- the robot: pick its cup near the base, pile it on the human's cup
@@ -73,7 +73,7 @@ class Cuppile(ViaPointTask):
         lift[2] = D.TABLE_Z + 2.0 * cup.height + 0.04  # the held cup's bottom 4 cm over the human's cup
         pre_place = Q + up * 0.06
         mid = D.bulge_point(lift, pre_place, 0.5, 0.02 + 0.1 * style.arc, 0.2 * style.arc)
-        robot_path = D.MinJerkPath([
+        robot_path = D.robot_path([
             D.Via(N, stop=True, dwell=0.3),
             D.Via(C + up * 0.07, stop=True, tag="robot_pregrasp"),
             D.Via(C, stop=True, dwell=1.2, tag="robot_grasp", time=0.9),
@@ -82,7 +82,7 @@ class Cuppile(ViaPointTask):
             D.Via(pre_place, stop=True, tag="robot_preplace"),
             D.Via(Q, stop=True, dwell=0.8, tag="robot_release", time=1.0),
             D.Via(Q + up * 0.08, stop=True, tag="robot_retreat", time=0.8),
-        ], speed=style.robot_speed, t_min=0.5)
+        ], style.robot_speed, rng, var)
         robot = D.record_robot(robot_path, rng, var)
 
         D.check_on_table(s_bottom, "the human's cup start", setup, fix="move Setup.human_cups")

@@ -37,9 +37,15 @@ ROBOT_NEUTRAL = D.robot_neutral(D.CUP)
 
 
 def tilt_profile(path: D.MinJerkPath, tilt_max: float, steps: int) -> np.ndarray:
-    """(steps,) bottle tilt over the human movement: 0, min-jerk up to ``tilt_max`` at the pour, back to 0."""
+    """(steps,) bottle tilt over the human movement, in [rad].
+
+    0 until the approach point, a min-jerk rise to ``tilt_max`` at the curve
+    (before the spout comes down to the rim), held while pouring, a min-jerk
+    fall to 0 by the first point of the return (after the spout has risen):
+    the tilted bottle's body never swings below the spout's safe height.
+    """
     ev = path.fractions()
-    up = D.smooth_window(steps, (ev["human_approach"], ev["human_curve"], ev["human_pour_end"], ev["human_back"]))
+    up = D.smooth_window(steps, (ev["human_approach"], ev["human_curve"], ev["human_pour_end"], ev["human_return"]))
     return tilt_max * up
 
 
@@ -74,33 +80,34 @@ class Drink(ViaPointTask):
         # the spout comes in high, the bottle tilts (about the spout, its body swinging away from the cup)
         # before the spout curves down to the rim: the bottle's bottom stays above the table throughout
         A = rim + u * 0.14 + up * 0.24
-        curve = rim + u * 0.06 + up * 0.13 + side * flick
+        curve = rim + u * 0.06 + up * 0.16 + side * flick
         pour = rim + u * 0.015 + up * 0.05
         back = rim + u * 0.12 + up * 0.24
         length = float(np.hypot(*(A - S)[:2]))
         pour_time = POUR_TIME * (1.0 + 0.2 * rng.uniform(-1.0, 1.0))
         tilt_max = POUR_TILT + POUR_TILT_SPREAD * rng.uniform(-1.0, 1.0)
-        human_path = D.MinJerkPath([
+        human_path = D.human_path([
             D.Via(S, stop=True, dwell=0.2, tag="human_grasp"),
             D.Via(D.bulge_point(S, A, 0.5, 0.04 + style.overshoot, style.bulge_for(length, var))),
             D.Via(A, tag="human_approach"),
             D.Via(curve, tag="human_curve"),
             D.Via(pour, stop=True, dwell=pour_time, tag="human_pour", time=0.45),
             D.Via(back, tag="human_back", time=0.45),
-            D.Via(D.bulge_point(back, S + up * 0.04, 0.5, 0.02, -0.5 * style.bulge_for(length, var))),
+            D.Via(D.bulge_point(back, S + up * 0.04, 0.5, 0.02, -0.5 * style.bulge_for(length, var)),
+                  tag="human_return"),
             D.Via(S + up * 0.03),
             D.Via(S, stop=True, dwell=0.2, tag="human_release"),
-        ], speed=style.speed, t_min=0.35)
+        ], style.speed, rng, var, t_min=0.35)
         human = D.record(human_path, rng, var)
         tilt = tilt_profile(human_path, tilt_max, human.shape[0])
 
         N = rf.apply(ROBOT_NEUTRAL)
-        robot_path = D.MinJerkPath([
+        robot_path = D.robot_path([
             D.Via(N, stop=True, dwell=0.2),
             D.Via(Cc + up * 0.07, stop=True, tag="robot_pregrasp"),
             D.Via(Cc, stop=True, dwell=1.2, tag="robot_grasp", time=0.9),
             D.Via(Cc + up * LIFT, stop=True, dwell=HOLD_S + 0.5, tag="robot_lifted", time=1.0),
-        ], speed=style.robot_speed, t_min=0.5)
+        ], style.robot_speed, rng, var)
         robot = D.record_robot(robot_path, rng, var)
 
         D.check_on_table(b_bottom, "the bottle's start", setup, fix="move Setup.human_cups")

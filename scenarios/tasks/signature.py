@@ -112,12 +112,12 @@ class Signature(ViaPointTask):
         N = hf.apply(HUMAN_NEUTRAL)
         E = spot + up * POINT_HEIGHT
         length = float(np.hypot(*(E - N)[:2]))
-        human_path = D.MinJerkPath([
+        human_path = D.human_path([
             D.Via(N, stop=True, dwell=0.2),
             D.Via(D.bulge_point(N, E, 0.45, 0.03 + 0.5 * style.overshoot, style.bulge_for(length, var))),
             D.Via(E + up * 0.025),
             D.Via(E, stop=True, dwell=0.2, tag="human_point"),
-        ], speed=style.speed, t_min=0.35)
+        ], style.speed, rng, var, t_min=0.35)
         human = D.record(human_path, rng, var)
 
         sig = signature_world(of)
@@ -125,11 +125,11 @@ class Signature(ViaPointTask):
         write = D.PolylinePath(sig, sig_len_time(sig, style.robot_speed / D.Variability().robot_speed))
         write.events = {"robot_write": 0.0}
         R = rf.apply(ROBOT_NEUTRAL)
-        approach = D.MinJerkPath([
+        approach = D.robot_path([
             D.Via(R, stop=True, dwell=0.2),
             D.Via(sig[0] + up * PEN_LIFT, stop=True, tag="robot_above"),
             D.Via(sig[0], stop=True, dwell=0.3, tag="robot_pen_down", time=0.8),
-        ], speed=style.robot_speed, t_min=0.5)
+        ], style.robot_speed, rng, var)
         lift = D.MinJerkPath([D.Via(sig[-1], stop=True, tag="robot_write_end"),
                               D.Via(sig[-1] + up * PEN_LIFT, stop=True, tag="robot_pen_up", time=0.7)],
                              speed=style.robot_speed)

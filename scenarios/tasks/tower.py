@@ -83,7 +83,7 @@ class Tower(ViaPointTask):
                 D.Via(P + up * 0.06, stop=True, time=0.3),
             ]
         vias += [D.Via(N, stop=True, dwell=0.1, tag="human_neutral")]
-        human_path = D.MinJerkPath(vias, speed=1.3 * style.speed, t_min=0.25)  # a practised, quicker movement
+        human_path = D.human_path(vias, 1.3 * style.speed, rng, var, t_min=0.25)  # a practised, quicker movement
         human = D.record(human_path, rng, var)
 
         top = D.CUP
@@ -94,7 +94,7 @@ class Tower(ViaPointTask):
         lift = C.copy()
         lift[2] = D.TABLE_Z + cup.height + top.height + 0.04
         pre_place = Q + up * 0.06
-        robot_path = D.MinJerkPath([
+        robot_path = D.robot_path([
             D.Via(R, stop=True, dwell=0.2),
             D.Via(C + up * 0.07, stop=True, tag="robot_pregrasp"),
             D.Via(C, stop=True, dwell=1.2, tag="robot_grasp", time=0.9),
@@ -104,7 +104,7 @@ class Tower(ViaPointTask):
             D.Via(Q, stop=True, dwell=0.8, tag="robot_release", time=1.0),
             D.Via(Q + up * 0.08, stop=True, tag="robot_retreat", time=0.8),
             D.Via(R, stop=True, dwell=0.1, tag="robot_neutral"),
-        ], speed=style.robot_speed, t_min=0.5)
+        ], style.robot_speed, rng, var)
         robot = D.record_robot(robot_path, rng, var)
 
         for i, (s, p) in enumerate(zip(starts, places, strict=True), start=1):
