@@ -206,6 +206,18 @@ _HALF_PI = 0.5 * np.pi
 #: The five default positions on the 1.4 x 0.7 m table (after Fig A.2): three
 #: with human and robot facing each other across the width (left, centre,
 #: right) and two with the human at a short end and the robot on a long side.
+#: World (x, y) in [m], headings in [deg]; placements = the 3 x 3 grid's
+#: distance range from the Jaco base and from the human's table edge:
+#:
+#: ========  =================  =================  ==============  ==============  ===============
+#: position  human edge, yaw    Jaco base, yaw     to Jaco [m]     to human [m]    robot cup spot
+#: ========  =================  =================  ==============  ==============  ===============
+#: 1         (-0.40, -0.35), 90  (-0.40, 0.35), -90  0.41-0.56       0.15-0.30       (-0.64, 0.07)
+#: 2         (0.40, -0.35), 90   (0.40, 0.35), -90   0.41-0.56       0.15-0.30       (0.64, 0.07)
+#: 3         (0.00, -0.35), 90   (0.00, 0.35), -90   0.43-0.58       0.13-0.28       (0.24, 0.07)
+#: 4         (-0.70, -0.02), 0   (-0.35, 0.35), -90  0.40-0.60       0.18-0.38       (-0.09, 0.09)
+#: 5         (0.70, 0.02), 180   (0.35, -0.35), 90   0.40-0.60       0.18-0.38       (0.09, -0.09)
+#: ========  =================  =================  ==============  ==============  ===============
 DEFAULT_SETUPS: tuple[Setup, ...] = (
     Setup("position 1", human_xy=(-0.40, -0.35), human_yaw=_HALF_PI,
           robot_xy=(-0.40, 0.35), robot_yaw=-_HALF_PI, robot_cup=(0.28, -0.24)),
