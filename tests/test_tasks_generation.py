@@ -51,6 +51,8 @@ def test_task_generates_valid_demonstrations(name, generated):
             for key, f in d.meta["events"].items():
                 assert 0.0 <= f <= 1.0, key
         yaws = [d.frames["object"].yaw() for d in demos]
+        rel = np.angle(np.exp(1j * (np.array(yaws) - demos[0].frames["human"].yaw() - task.yaw_offset)))
+        assert np.all(np.abs(rel) <= task.yaw_spread + 1e-9)  # the placement yaw spread of the task's docs
         origins = np.array([d.frames["object"].b for d in demos])
         assert np.ptp(origins[:, 0]) + np.ptp(origins[:, 1]) > 0.1  # the object frame varies
         assert np.std(np.unwrap(yaws)) > 0.05
