@@ -227,7 +227,7 @@ def plot_boxes(results: Sequence[dict[str, Any]], task: str, metric: str, path: 
         ax.set_title(f"{task}: {_PROTO_LABEL[proto]}")
         ax.grid(axis="y", alpha=0.3)
     axes[0].set_ylabel(METRIC_LABEL[metric])
-    axes[1].legend(loc="upper right")
+    axes[1].legend(loc="best")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
