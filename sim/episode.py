@@ -39,6 +39,8 @@ APPROACH_TOLERANCE = 0.005
 HOLD_RADIUS = 0.06
 #: Low-pass factor per control step of the in-hand offset estimate (compensate_in_hand).
 COMPENSATION_ALPHA = 0.05
+#: Finger-angle error over which the pre-shape's friction compensation fades in, in [rad] (see execute).
+PRESHAPE_BLEND = 0.01
 #: MuJoCo warnings that mean the physics diverged.
 _DIVERGENCE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
@@ -120,6 +122,12 @@ class Episode:
         self._kv_over_kp = -m.actuator_biasprm[self._arm_act, 2] / m.actuator_gainprm[self._arm_act, 0]
         self._servo_q = self.data.ctrl[self._arm_act].copy()  # arm position targets, in [rad]
         self._finger_act = np.array([m.actuator(n).id for n in _scene.FINGER_JOINTS])
+        self._gripper_closed = False  # the last finger command was "close"
+        self._finger_qadr = np.array([m.joint(n).qposadr[0] for n in _scene.FINGER_JOINTS])
+        # joint friction over servo gain: how far short of its target a finger servo stops, in [rad]
+        self._finger_deadband = np.array(
+            [m.dof_frictionloss[m.joint(n).dofadr[0]] for n in _scene.FINGER_JOINTS]
+        ) / m.actuator_gainprm[self._finger_act, 0]
         self._free = [(o.name, m.joint(o.name).qposadr[0]) for o in scene.objects if not o.fixed]
         self._centre_site = {o.name: m.site(f"{o.name}/center").id for o in scene.objects if o.kind != "pen"}
 
@@ -162,6 +170,11 @@ class Episode:
     def site_pos(self, name: str) -> np.ndarray:
         """World position of a site (e.g. ``"cup_h/rim"``), in [m] (a copy)."""
         return self.data.site(name).xpos.copy()
+
+    @property
+    def gripper_closed(self) -> bool:
+        """Whether the last finger command was "close" (False before any plan: the hand starts open)."""
+        return self._gripper_closed
 
     @property
     def pinch_pos(self) -> np.ndarray:
@@ -248,11 +261,25 @@ class Episode:
         plus ``held_offset`` for ``site="held"``) with a top-down orientation
         whose yaw follows ``plan.yaw``. When the first target is more than
         5 mm from the site, a straight approach move at 0.2 m/s comes first.
+        While the gripper is open the fingers go to ``FINGER_OPEN`` (fully
+        open) or, with ``plan.open_aperture``, to the pre-shape angle
+        :func:`sim.scene.open_finger_angle` (the open command of the whole
+        plan, approach included; the hand keeps it after the plan). The finger
+        joints' friction (0.1 N·m against the 2 N·m/rad servo) would stop a
+        finger up to 0.05 rad (3 mm of clearance) short of the pre-shape, so its
+        target is moved by that dead band toward the side the finger must go,
+        faded in over :data:`PRESHAPE_BLEND` (it then settles within 0.01 rad).
         """
         t0 = _time.perf_counter()
         times, points, gripper = validate_plan(plan, self.scene)
         if self.failure is not None:
             return
+        finger_open = (
+            _scene.FINGER_OPEN
+            if plan.open_aperture is None
+            else _scene.open_finger_angle(self.model, plan.open_aperture)
+        )
+        self.info["finger_open_rad"] = finger_open
         site_name = {"tool": _scene.TOOL_SITE, "pinch": _scene.PINCH_SITE, "held": _scene.GRASP_SITE}[plan.site]
         site_id = self.model.site(site_name).id
         tool = plan.site == "tool"
@@ -296,7 +323,7 @@ class Episode:
         grace = round(ERROR_GRACE_S / self.control_dt)
         comp = np.zeros(3)
         held: int | None = None
-        was_closed = bool(d.ctrl[self._finger_act[0]] > 0.5 * (_scene.FINGER_OPEN + _scene.FINGER_CLOSE))
+        was_closed = self._gripper_closed
         for k in range(len(targets)):
             target = targets[k]
             if plan.compensate_in_hand and held is not None:
@@ -313,14 +340,20 @@ class Episode:
             # position servo with velocity feed-forward: kp (q* + kv/kp v* - q) - kv qdot = kp (q* - q) + kv (v* - qdot)
             d.ctrl[self._arm_act] = q_target + self._kv_over_kp * ik.qdot_arm
             self._servo_q[:] = q_target
-            d.ctrl[self._finger_act] = _scene.FINGER_CLOSE if closed[k] else _scene.FINGER_OPEN
+            if closed[k]:
+                d.ctrl[self._finger_act] = _scene.FINGER_CLOSE
+            elif plan.open_aperture is None:
+                d.ctrl[self._finger_act] = _scene.FINGER_OPEN
+            else:  # the pre-shape, with the servo's friction dead band compensated
+                err = finger_open - d.qpos[self._finger_qadr]
+                d.ctrl[self._finger_act] = finger_open + self._finger_deadband * np.clip(err / PRESHAPE_BLEND, -1, 1)
             if closed[k] and not was_closed:
                 held = self._nearest_object(d.site_xpos[self.pinch_site_id])
                 self.info.setdefault("held_objects", []).append(None if held is None else self._free[held][0])
             elif not closed[k]:
                 held = None
                 comp[:] = 0.0
-            was_closed = bool(closed[k])
+            was_closed = self._gripper_closed = bool(closed[k])
             if not self._advance():
                 break
             diff = ik.site_pos() - target
@@ -459,6 +492,12 @@ def validate_plan(plan: RobotPlan, scene: SceneSpec) -> tuple[np.ndarray, np.nda
     off = np.asarray(plan.held_offset, dtype=float)
     if off.shape != (3,) or not np.isfinite(off).all():
         raise SimError(f"RobotPlan.held_offset must be 3 finite numbers in [m], got {plan.held_offset!r}")
+    if plan.open_aperture is not None and not (
+        isinstance(plan.open_aperture, (int, float, np.floating)) and math.isfinite(plan.open_aperture)
+        and plan.open_aperture > 0
+    ):
+        raise SimError(f"RobotPlan.open_aperture must be None or a clearance radius > 0 in [m], "
+                       f"got {plan.open_aperture!r}")
     if isinstance(plan.yaw, str):
         if plan.yaw != "face_base":
             raise SimError(f"RobotPlan.yaw must be 'face_base' or an angle in [rad], got {plan.yaw!r}")

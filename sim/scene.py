@@ -75,6 +75,11 @@ FINGER_OPEN = 0.15
 #: velocity servos let fingers 2-3 push a cup past finger 1 without end.
 FINGER_KP = 2.0
 FINGER_MAX_TORQUE = 2.0
+#: Height above the grasp site up to which the open fingers must clear a grasped object, in [m]
+#: (the rim of a cup grasped 2.5 cm below it); see :func:`finger_clearance`.
+FINGER_CLEARANCE_HEIGHT = 0.025
+#: Upper limit of the finger joints (fully closed), in [rad].
+FINGER_CLOSED_LIMIT = 1.35
 #: Iterations of MuJoCo's no-slip solver: removes the slow creep of soft friction in a grasp.
 NOSLIP_ITERATIONS = 3
 #: Finger joint angle at the home keyframe (open), in [rad].
@@ -376,6 +381,93 @@ def _add_human_welds(spec: mujoco.MjSpec, scene: SceneSpec) -> None:
         )
 
 
+def _finger_geoms(model: mujoco.MjModel) -> list[int]:
+    """Ids of the mesh geoms of the Jaco's finger links (knuckles and tips)."""
+    return [
+        g
+        for g in range(model.ngeom)
+        if model.body(int(model.geom_bodyid[g])).name.startswith(HAND_PREFIX + "b_finger")
+        and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH
+    ]
+
+
+def finger_clearance(model: mujoco.MjModel, angles) -> np.ndarray:
+    """Radius of the circle about the grasp axis that the fingers leave free, in [m], per finger angle.
+
+    Measured on the compiled model (any scene; the hand's geometry does not
+    depend on the arm's posture): with all three finger joints at an angle [rad],
+    the smallest distance from the grasp axis (the z axis of :data:`GRASP_SITE`,
+    the hand's axis, pointing toward the finger tips) of any vertex of the
+    finger meshes that lies lower than :data:`FINGER_CLEARANCE_HEIGHT` above
+    the grasp site, i.e. of the finger parts that come down beside a cup
+    grasped 2.5 cm below its rim. Finger 1 is the innermost. Measured:
+
+    ======================  ====  ====  ====  ====  ====  ====  ====
+    finger angle [rad]      0.15  0.40  0.55  0.60  0.65  0.70  0.80
+    clearance radius [cm]   8.5   6.0   4.9   4.5   4.2   3.9   3.3
+    ======================  ====  ====  ====  ====  ====  ====  ====
+
+    (fingers 2-3 sit about 6 mm farther out than finger 1).
+
+    Args:
+        model: a model from :func:`build_scene`.
+        angles: finger joint angle(s) in [rad], within the joints' range.
+
+    Returns:
+        The clearance radii in [m], shaped like ``angles``.
+    """
+    a = np.asarray(angles, dtype=float)
+    data = mujoco.MjData(model)
+    qadr = [model.joint(n).qposadr[0] for n in FINGER_JOINTS]
+    out = np.empty(a.size)
+    for i, ang in enumerate(a.reshape(-1)):
+        data.qpos[qadr] = ang
+        mujoco.mj_kinematics(model, data)
+        out[i] = hand_clearance(model, data)
+    return out.reshape(a.shape)
+
+
+def hand_clearance(model: mujoco.MjModel, data: mujoco.MjData) -> float:
+    """The :func:`finger_clearance` radius [m] of the hand as it is in ``data`` (after a forward pass)."""
+    gs = model.site(GRASP_SITE).id
+    R, p = data.site_xmat[gs].reshape(3, 3), data.site_xpos[gs]
+    best = math.inf
+    for g in _finger_geoms(model):
+        mid = model.geom_dataid[g]
+        v = model.mesh_vert[model.mesh_vertadr[mid] : model.mesh_vertadr[mid] + model.mesh_vertnum[mid]]
+        local = (data.geom_xpos[g] + v @ data.geom_xmat[g].reshape(3, 3).T - p) @ R  # in the grasp frame
+        low = local[:, 2] > -FINGER_CLEARANCE_HEIGHT
+        if low.any():
+            best = min(best, float(np.hypot(local[low, 0], local[low, 1]).min()))
+    return best
+
+
+def open_finger_angle(model: mujoco.MjModel, clearance: float) -> float:
+    """The finger angle [rad] whose :func:`finger_clearance` is ``clearance`` [m] (a pre-shaped open hand).
+
+    Interpolated in a table measured on ``model`` every 0.01 rad between
+    :data:`FINGER_OPEN` and :data:`FINGER_CLOSED_LIMIT` (the clearance falls
+    monotonically as the fingers close).
+
+    Raises:
+        SimError: ``clearance`` is not finite or lies outside what the hand can pre-shape.
+    """
+    angles, radii = _clearance_table(model)
+    c = float(clearance)
+    if not (math.isfinite(c) and radii[-1] <= c <= radii[0]):
+        raise SimError(
+            f"open aperture {clearance!r} m is outside what the Jaco hand can pre-shape: choose a clearance "
+            f"radius between {radii[-1]:.3f} m (closed) and {radii[0]:.3f} m (fully open)"
+        )
+    return float(np.interp(c, radii[::-1], angles[::-1]))
+
+
+def _clearance_table(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    """Finger angles [rad] every 0.01 rad from open to closed and their (monotone) clearance radii [m]."""
+    angles = np.linspace(FINGER_OPEN, FINGER_CLOSED_LIMIT, round((FINGER_CLOSED_LIMIT - FINGER_OPEN) / 0.01) + 1)
+    return angles, np.minimum.accumulate(finger_clearance(model, angles))
+
+
 def _add_home_key(model: mujoco.MjModel, scene: SceneSpec) -> None:
     """Fill key 0 (``home``): arm at :data:`HOME_ARM_Q`, fingers open, objects at their poses."""
     if model.nkey != 1:
@@ -412,6 +504,9 @@ __all__ = [
     "TOOL_SITE",
     "build_mjcf",
     "build_scene",
+    "finger_clearance",
+    "hand_clearance",
+    "open_finger_angle",
     "weld_name",
     "home_pinch_position",
     "object_pose",

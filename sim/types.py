@@ -122,6 +122,14 @@ class RobotPlan:
         compensate_in_hand: declared option: correct the placement from the
             held object's simulated pose in the hand (it shifts 1-6 mm at
             grasp). Never uses any true target position.
+        open_aperture: declared pre-shape of the open hand: while the gripper
+            command is open, the fingers go to the angle at which they leave a
+            circle of this radius, in [m], about the grasp axis free
+            (``sim.scene.finger_clearance``: the innermost finger part below
+            2.5 cm above the grasp site), e.g. a cup's radius plus a margin,
+            instead of opening fully (8.5 cm at ``sim.scene.FINGER_OPEN``).
+            None (default): fully open. A property of the controller, the same
+            for every plan of a task; it uses no target position.
     """
 
     times: np.ndarray
@@ -131,6 +139,7 @@ class RobotPlan:
     held_offset: tuple[float, float, float] = (0.0, 0.0, 0.02)
     yaw: str | float = "face_base"
     compensate_in_hand: bool = False
+    open_aperture: float | None = None
 
 
 @dataclass

@@ -7,13 +7,16 @@ on a compiled scene; nothing holds a cup but finger contacts.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
+import mujoco
 import numpy as np
 import pytest
 
 from sim import predicates as P
 from sim import scene as S
 from sim.episode import Episode
+from sim.errors import SimError
 from sim.robot import waypoint_plan
 from sim.types import ObjectSpec, SceneSpec
 
@@ -170,8 +173,6 @@ def test_pen_tool_traces_the_signature_only_on_the_paper(lift, matches):
 @pytest.mark.parametrize("compensate", [False, True])
 def test_compensate_in_hand_removes_the_grasp_shift(compensate):
     """The cup shifts ~5-7 mm toward finger 1 while the fingers close; the declared option corrects it."""
-    from dataclasses import replace
-
     ep = _episode(ObjectSpec("cup_h", "cup", (*SUPPORT_XY, 0.75)))
     place = np.array([*SUPPORT_XY, ep.site_pos("cup_h/rim")[2] + 0.045])  # released touching the rim
     ep.execute(replace(_place_plan(ep, place), compensate_in_hand=compensate))
@@ -182,3 +183,63 @@ def test_compensate_in_hand_removes_the_grasp_shift(compensate):
         assert error < 0.004
     else:
         assert error > 0.004
+
+
+# ----------------------------------------------------------------------------- pre-shaped open hand
+
+
+def test_finger_clearance_falls_as_the_fingers_close_and_open_finger_angle_inverts_it():
+    m = _episode().model
+    r = S.finger_clearance(m, [S.FINGER_OPEN, 0.65, 1.0])
+    assert r[0] == pytest.approx(0.085, abs=0.003)  # fully open: 8.5 cm, the 4.5 cm miss still sweeps the cup in
+    assert r[1] == pytest.approx(0.042, abs=0.002)
+    assert r[0] > r[1] > r[2]
+    a = S.open_finger_angle(m, 0.042)
+    assert S.finger_clearance(m, a) == pytest.approx(0.042, abs=5e-4)
+    for bad in (0.2, 0.001, float("nan")):
+        with pytest.raises(SimError):
+            S.open_finger_angle(m, bad)
+
+
+@pytest.mark.parametrize("aperture, from_closed", [(0.036, False), (0.045, False), (0.055, False), (0.045, True)])
+def test_open_hand_takes_the_declared_pre_shape(aperture, from_closed):
+    """The fingertips end at the declared clearance, closing from open or opening from a closed hand."""
+    ep = _episode()
+    c = ep.site_pos("cup_r/center") + [0, 0, 0.12]
+    wps = [(c, 0.0), (c, 1.0), (c, 0.0), (c, 0.0)] if from_closed else [(c, 0.0)]
+    plan = replace(waypoint_plan(wps, _start(ep), speed=0.12), open_aperture=aperture)
+    ep.execute(plan)
+    ep.settle(0.3)
+    assert ep.failure is None
+    assert S.hand_clearance(ep.model, ep.data) == pytest.approx(aperture, abs=0.001)
+    assert ep.info["finger_open_rad"] == pytest.approx(S.open_finger_angle(ep.model, aperture))
+
+
+def test_bad_open_aperture_is_a_sim_error():
+    ep = _episode()
+    plan = waypoint_plan([(ep.site_pos("cup_r/center") + [0, 0, 0.12], 0.0)], _start(ep), speed=0.12)
+    for bad in (-0.01, float("inf"), 0.5):
+        with pytest.raises(SimError):
+            ep.execute(replace(plan, open_aperture=bad))
+
+
+@pytest.mark.slow
+def test_pre_shaped_grasp_clears_the_cup_on_the_way_down_and_still_lifts_it():
+    ep = _episode()
+    c = ep.site_pos("cup_r/center")
+    cup = [g for g in ep.geom_ids("cup_r") if ep.model.geom_contype[g] or ep.model.geom_conaffinity[g]]
+    gap = [1.0]
+    ft = np.zeros(6)
+
+    def watch(e):
+        if not e.gripper_closed:  # the descent with the open (pre-shaped) hand
+            gap[0] = min(gap[0], *(mujoco.mj_geomDistance(e.model, e.data, f, g, 0.05, ft)
+                                   for f in e.finger_geom_ids for g in cup))
+
+    ep.add_observer(watch, 100)
+    ep.execute(replace(_pick_then(ep, [(c + [0, 0, 0.10], 1.0)]), open_aperture=CUP_R + 0.012))
+    ep.settle(1.0)
+    assert ep.failure is None
+    assert gap[0] > 0.008  # the fingers came down at least 8 mm from the cup
+    assert P.lifted_and_held(ep, "cup_r", 0.08, 1.0)
+    assert P.fingers_touching(ep, "cup_r") == 3

@@ -3,10 +3,12 @@
 A small sample per task (the full sweep is ``scripts/validate_oracle.py``):
 two demonstrations from different positions, the oracle and its twin shifted
 away from the robot base at the task point; for the cup pile, the tower and
-the signature also a twin shifted in a random direction. (Drink's top-down
-grasp forgives a 4.5 cm miss towards the base or along the closing direction
-of the fingers, so its random-direction twin is not a failure test: see the
-validity report.)
+the signature also a twin shifted in a random direction. Drink: its hand is
+pre-shaped (``Drink.open_aperture``), so misses along the fingers' closing
+line and diagonally, which the fully open hand swept in and lifted, now fail;
+a miss towards the base within about 135-180 deg of the outward direction
+still ends in a two-finger pinch (fingers 1 and 3) that lifts the cup, so its
+random-direction twin is not a failure test (see the validity report).
 """
 
 import numpy as np
@@ -60,3 +62,29 @@ def test_the_episode_is_deterministic():
     b = execute_trajectory(task, demo, demo.robot, demo.gripper, seed=0)
     assert a.success == b.success and np.array_equal(a.ee_trajectory, b.ee_trajectory)
     assert all(np.array_equal(a.object_poses[n], b.object_poses[n]) for n in a.object_poses)
+
+
+def _turned(v, degrees):
+    a = np.radians(degrees)
+    return np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]) @ np.asarray(v)
+
+
+@pytest.mark.parametrize("angle", [-90, -60, 120])
+def test_drink_miss_along_the_closing_line_fails_with_the_pre_shaped_hand(angle):
+    """4.5 cm sideways (-90) and diagonal misses: a pre-shaped finger comes down on the cup, the lift fails."""
+    task, demo = _demo("drink", 3, 7)
+    assert task.open_aperture == pytest.approx(task.cup_radius + 0.012)
+    res = execute_trajectory(task, demo, demo.robot, demo.gripper, seed=0)
+    assert res.success, res.predicates  # the same oracle with the pre-shaped hand succeeds
+    shifted = task.shifted_robot(demo, 1.5 * task.cup_radius, direction=_turned(_outward(task, demo), angle))
+    res2 = execute_trajectory(task, demo, shifted, demo.gripper, seed=0)
+    assert not res2.success, res2.predicates
+
+
+def test_drink_the_fully_open_hand_forgave_the_diagonal_miss():
+    """Contrast: without the pre-shape the 4.5 cm miss at -60 deg sweeps the cup in and lifts it."""
+    task, demo = _demo("drink", 3, 7)
+    task.open_aperture = None
+    shifted = task.shifted_robot(demo, 1.5 * task.cup_radius, direction=_turned(_outward(task, demo), -60))
+    res = execute_trajectory(task, demo, shifted, demo.gripper, seed=0)
+    assert res.success, res.predicates

@@ -133,12 +133,17 @@ class ViaPointTask(Task):
         cup_radius: radius [m] used for the validity shift (1.5 radii).
         tool: ``"pen"`` for a hand-mounted tool, else None.
         withdraw_s: duration of the replayed hand withdrawal after the recording, in [s].
+        open_aperture: the controller's declared pre-shape of the open hand
+            (``sim.types.RobotPlan.open_aperture``: clearance radius about the
+            grasp axis, in [m]), the same for the oracle and every method; None
+            opens the hand fully.
     """
 
     setups: tuple = ()
     cup_radius: float = 0.03
     tool: str | None = None
     withdraw_s: float = 0.8
+    open_aperture: float | None = None
 
     # -- generation -------------------------------------------------------
     def generate(self, position: int, rng: np.random.Generator, variability=None) -> list[Demonstration]:
@@ -243,7 +248,8 @@ class ViaPointTask(Task):
         times = np.linspace(0.0, dur, robot.shape[0])
         return RobotPlan(times=times, points=robot, gripper=np.clip(gripper, 0.0, 1.0),
                          site=str(_meta(demo, "site", "held")),
-                         held_offset=tuple(float(v) for v in _meta(demo, "held_offset", (0.0, 0.0, 0.02))))
+                         held_offset=tuple(float(v) for v in _meta(demo, "held_offset", (0.0, 0.0, 0.02))),
+                         open_aperture=self.open_aperture)
 
     def task_point(self, demo: Demonstration) -> int:
         return int(_meta(demo, "task_point"))

@@ -12,6 +12,15 @@ the vertical overshoot is smaller (§6.5). The robot then grasps the cup
 1.5 s. Task point: the cup (the grasp step). Success: the cup is lifted and
 held by the fingers (``sim.predicates.lifted_and_held``).
 
+The controller pre-shapes the open hand (``open_aperture``: the fingertips
+clear the cup's radius by 1.2 cm, finger angle about 0.65 rad) instead of
+opening it fully (8.5 cm), so a grasp that misses the cup by 1.5 radii along
+the fingers' closing line or diagonally brings a finger down on the cup and
+fails. Known limit: a miss towards the robot base (about 120-180 deg from the
+outward direction) puts the cup in the gap between finger 1 and finger 3,
+which pinch it on closing and lift it (upright, held 3-4.6 cm off the hand's
+axis); no aperture of a three-finger hand covers that gap.
+
 Object frame: origin on the table top under the cup, yaw = the human frame's
 yaw + U(-0.35, 0.35) rad.
 """
@@ -33,6 +42,8 @@ POUR_TIME = 1.0
 LIFT = 0.12
 LIFT_MIN = 0.06
 HOLD_S = 1.0
+#: Margin of the pre-shaped open hand beyond the cup's radius, in [m] (``RobotPlan.open_aperture``).
+APERTURE_MARGIN = 0.012
 ROBOT_NEUTRAL = D.robot_neutral(D.CUP)
 
 
@@ -58,6 +69,9 @@ class Drink(ViaPointTask):
     setups = D.DEFAULT_SETUPS
     cup_radius = D.CUP.radius
     yaw_spread = 0.35
+    #: The open hand is pre-shaped to clear the cup by 1.2 cm (finger angle 0.65 rad instead of fully
+    #: open: 8.5 cm, which sweeps in and lifts a cup missed by 4.5 cm along the fingers' closing line).
+    open_aperture = D.CUP.radius + APERTURE_MARGIN
 
     def make_demo(self, setup: D.Setup, placement: D.Placement, k: int, rng: np.random.Generator,
                   var: D.Variability) -> Demonstration:
