@@ -6,7 +6,7 @@ away from the robot base at the task point; for the cup pile, the tower and
 the signature also a twin shifted in a random direction. Drink: its hand is
 pre-shaped (``Drink.open_aperture``), so misses along the fingers' closing
 line and diagonally, which the fully open hand swept in and lifted, now fail;
-a miss towards the base within about 135-180 deg of the outward direction
+a miss towards the base, about 120-180 deg from the outward direction,
 still ends in a two-finger pinch (fingers 1 and 3) that lifts the cup, so its
 random-direction twin is not a failure test (see the validity report).
 """
