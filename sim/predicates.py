@@ -63,6 +63,14 @@ TRACE_MEAN_TOL = 0.01
 #: stroke may stray by 3 cm (about half a letter) before the trace fails.
 TRACE_MAX_TOL = 0.03
 
+#: Default largest distance of a held object's centre from the grasp axis
+#: (:func:`held_centred`), in [m]. A top-down grasp of a centred cup leaves it
+#: about 6 mm off the axis (the cup slides toward finger 1 while the fingers
+#: close); 2 cm is the placement offset up to which a cup still stays on
+#: another (measured: 10/10 at 1 cm, 8/10 at 2 cm) and the thesis' "over 2 cm
+#: fails" guess, so a cup held further off cannot be placed where planned.
+IN_HAND_TOL = 0.02
+
 #: Resolution at which :func:`trace_error` resamples both polylines, in [m].
 TRACE_STEP = 0.001
 
@@ -386,6 +394,37 @@ def lifted_and_held(ep: Any, obj: str, height: float, hold_s: float) -> bool:
     return lifted_for(ep, obj, height, hold_s) and held_by_robot(ep, obj)
 
 
+def in_hand_offset(ep: Any, obj: str, *, site: str | None = None) -> float:
+    """Distance from the centre of ``obj`` to the hand's grasp axis, in [m].
+
+    The grasp axis is the z axis (the approach direction) of ``site``, by
+    default the Jaco's grasp site (:data:`sim.scene.GRASP_SITE`), the point a
+    ``"held"`` plan places on the held object's centre.
+    """
+    from sim.scene import GRASP_SITE
+
+    m, d = ep.model, ep.data
+    try:
+        sid = int(m.site(site or GRASP_SITE).id)
+    except KeyError:
+        raise SimError(f"no site {site or GRASP_SITE!r} in the model for the grasp axis") from None
+    rel = center(ep, obj) - d.site_xpos[sid]
+    axis = d.site_xmat[sid].reshape(3, 3)[:, 2]
+    return float(np.linalg.norm(rel - axis * float(rel @ axis)))
+
+
+def held_centred(ep: Any, obj: str, max_offset: float = IN_HAND_TOL, *, site: str | None = None) -> bool:
+    """True when the robot holds ``obj`` (:func:`held_by_robot`) within ``max_offset`` [m] of its grasp axis.
+
+    A grasp plan puts the object's centre on the grasp axis; an object held
+    further off than :data:`IN_HAND_TOL` (e.g. pinched by two fingers after
+    the hand missed it by centimetres) is not where the robot believes it is,
+    and whatever it does next with it (put it down, hand it over) is off by
+    as much.
+    """
+    return held_by_robot(ep, obj) and in_hand_offset(ep, obj, site=site) <= max_offset
+
+
 # --------------------------------------------------------------------------- trace
 
 
@@ -521,6 +560,7 @@ __all__ = [
     "TRACE_MEAN_TOL",
     "TRACE_MAX_TOL",
     "TRACE_STEP",
+    "IN_HAND_TOL",
     "tilt",
     "center",
     "horizontal_offset",
@@ -537,6 +577,8 @@ __all__ = [
     "lifted",
     "lifted_for",
     "lifted_and_held",
+    "in_hand_offset",
+    "held_centred",
     "trace_error",
     "trace_matches",
 ]

@@ -7,8 +7,8 @@ the signature also a twin shifted in a random direction. Drink: its hand is
 pre-shaped (``Drink.open_aperture``), so misses along the fingers' closing
 line and diagonally, which the fully open hand swept in and lifted, now fail;
 a miss towards the base, about 120-180 deg from the outward direction,
-still ends in a two-finger pinch (fingers 1 and 3) that lifts the cup, so its
-random-direction twin is not a failure test (see the validity report).
+still ends in a two-finger pinch (fingers 1 and 3) that lifts the cup, but
+3-4.6 cm off the grasp axis, so ``held_centred`` fails it.
 """
 
 import numpy as np
@@ -88,3 +88,13 @@ def test_drink_the_fully_open_hand_forgave_the_diagonal_miss():
     shifted = task.shifted_robot(demo, 1.5 * task.cup_radius, direction=_turned(_outward(task, demo), -60))
     res = execute_trajectory(task, demo, shifted, demo.gripper, seed=0)
     assert res.success, res.predicates
+
+
+@pytest.mark.parametrize("angle", [150, 180])
+def test_drink_miss_towards_the_base_is_lifted_off_centre_and_fails(angle):
+    """The base-side miss: fingers 1 and 3 pinch and lift the cup, but far off the grasp axis."""
+    task, demo = _demo("drink", 3, 7)
+    shifted = task.shifted_robot(demo, 1.5 * task.cup_radius, direction=_turned(_outward(task, demo), angle))
+    res = execute_trajectory(task, demo, shifted, demo.gripper, seed=0)
+    assert not res.success, res.predicates
+    assert not res.predicates["centred_in_hand"]

@@ -10,16 +10,19 @@ spout (``HumanReplay.tilt`` towards ``pour_target``). The bottle is heavy, so
 the vertical overshoot is smaller (§6.5). The robot then grasps the cup
 (pre-grasp 7 cm above, descend, close 1.2 s) and lifts it 12 cm, holding it
 1.5 s. Task point: the cup (the grasp step). Success: the cup is lifted and
-held by the fingers (``sim.predicates.lifted_and_held``).
+held by the fingers (``sim.predicates.lifted_and_held``), centred in the hand
+(``sim.predicates.held_centred``: its centre within 2 cm of the grasp axis,
+the offset up to which it could still be put down where the robot plans).
 
 The controller pre-shapes the open hand (``open_aperture``: the fingertips
 clear the cup's radius by 1.2 cm, finger angle about 0.65 rad) instead of
 opening it fully (8.5 cm), so a grasp that misses the cup by 1.5 radii along
 the fingers' closing line or diagonally brings a finger down on the cup and
-fails. Known limit: a miss towards the robot base (about 120-180 deg from the
-outward direction) puts the cup in the gap between finger 1 and finger 3,
-which pinch it on closing and lift it (upright, held 3-4.6 cm off the hand's
-axis); no aperture of a three-finger hand covers that gap.
+fails. A miss towards the robot base (about 120-180 deg from the outward
+direction) puts the cup in the gap between finger 1 and finger 3, which pinch
+it on closing and lift it (upright, but held 3-4.6 cm off the hand's axis;
+no aperture of a three-finger hand covers that gap): ``held_centred`` is what
+fails it, since the robot no longer holds the cup where it believes it is.
 
 Object frame: origin on the table top under the cup, yaw = the human frame's
 yaw + U(-0.35, 0.35) rad.
@@ -157,4 +160,7 @@ class Drink(ViaPointTask):
     def predicates(self, demo: Demonstration) -> dict[str, Predicate]:
         from sim import predicates as P
 
-        return {"lifted_and_held": lambda ep: P.lifted_and_held(ep, "cup", LIFT_MIN, HOLD_S)}
+        return {
+            "lifted_and_held": lambda ep: P.lifted_and_held(ep, "cup", LIFT_MIN, HOLD_S),
+            "centred_in_hand": lambda ep: P.held_centred(ep, "cup"),
+        }
