@@ -42,11 +42,11 @@ COMPENSATION_ALPHA = 0.05
 #: Finger-angle error over which the pre-shape's friction compensation fades in, in [rad] (see execute).
 PRESHAPE_BLEND = 0.01
 #: MuJoCo warnings that mean the physics diverged.
-_DIVERGENCE_WARNINGS = (
+_DIVERGENCE_WARNINGS = np.array([
     mujoco.mjtWarning.mjWARN_BADQACC,
     mujoco.mjtWarning.mjWARN_BADQPOS,
     mujoco.mjtWarning.mjWARN_BADQVEL,
-)
+], dtype=int)
 
 
 _FLIP_YZ = np.array([1.0, -1.0, -1.0])  # columns scale: R @ diag(1, -1, -1)
@@ -201,7 +201,7 @@ class Episode:
         self._k += 1
         if self._k % self._record_every == 0:
             d = self.data
-            if any(d.warning[w].number for w in _DIVERGENCE_WARNINGS) or not np.isfinite(d.qpos).all():
+            if d.warning.number[_DIVERGENCE_WARNINGS].any() or not np.isfinite(d.qpos).all():
                 self.failure = f"physics diverged at t={self.time:.2f}s"
                 return False
             self._record()

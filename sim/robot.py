@@ -24,6 +24,11 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
+try:  # mink's compiled SE(3) helpers (what mink itself uses when present)
+    from mink.lie import _lie_ops_c as _lie
+except ImportError:  # pragma: no cover - mink built without them: ArmIK falls back to mink.build_ik
+    _lie = None
+
 from sim import scene as _scene
 from sim.types import RobotPlan, SceneSpec
 
@@ -90,17 +95,106 @@ def build_ik_model(scene: SceneSpec) -> mujoco.MjModel:
     return _ik_model_cached(base, float(scene.robot_yaw), scene.tool)
 
 
-class _ConstantVelocityLimit(mink.VelocityLimit):
-    """mink's VelocityLimit, its (configuration-independent) inequality built once per ``dt``."""
+class _ArmQP:
+    """mink's IK QP for :class:`ArmIK`'s tasks and limits, assembled in preallocated arrays.
 
-    def __init__(self, model: mujoco.MjModel, velocities: dict[str, float]) -> None:
-        super().__init__(model, velocities)
-        self._cache: tuple[float, mink.Constraint] | None = None
+    :func:`mink.build_ik` rebuilds every array of the QP at each call through
+    mink's task and limit objects (SE3 targets, frame lookups, ``np.vstack``,
+    ``np.eye``, ``mj_differentiatePos``), which costs several times the daqp
+    solve. This evaluates the same floating-point operations on preallocated
+    arrays, for ArmIK's set only (FrameTask and PostureTask of gain 1, no LM
+    damping on the posture, ConfigurationLimit then VelocityLimit, hinge joints):
 
-    def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> mink.Constraint:
-        if self._cache is None or self._cache[0] != dt:
-            self._cache = (dt, super().compute_qp_inequalities(configuration, dt))
-        return self._cache[1]
+    * ``W`` (6 + nv, nv), the stacked cost-weighted task Jacobians: the FrameTask
+      rows (body-frame site Jacobian times ``-jlog``) are recomputed, the
+      PostureTask rows ``cost * I`` are constant;
+      ``H = W^T W + (damping + mu) I`` with the FrameTask's LM term ``mu``,
+      ``c = -(e^T W)`` with the weighted errors ``e`` (kept negated: ``-e``);
+    * ``G``: ConfigurationLimit rows ``[P; -P]`` on the limited joints, then
+      VelocityLimit rows ``[I; -I]``, all constant;
+    * ``h``: ``gain (q_max - q)``, ``gain (q - q_min)`` on the limited joints
+      (recomputed), then ``dt v_max`` twice (constant).
+
+    Negations are exact in floating point, so ``(H, c, G, h)`` equal mink's
+    ``build_ik(configuration, [frame, posture], dt, damping, [config, velocity])``
+    bit for bit (tests/test_sim_ik_fast.py checks the QP and its solution).
+    """
+
+    def __init__(
+        self,
+        configuration: mink.Configuration,
+        frame_task: mink.FrameTask,
+        posture_task: mink.PostureTask,
+        configuration_limit: mink.ConfigurationLimit,
+        velocity_limit: mink.VelocityLimit,
+        dt: float,
+        damping: float,
+    ) -> None:
+        model = configuration.model
+        if model.nq != model.nv or np.any(model.jnt_type != mujoco.mjtJoint.mjJNT_HINGE):
+            raise ValueError("_ArmQP handles models of hinge joints only")
+        if frame_task.gain != 1.0 or posture_task.gain != 1.0 or posture_task.lm_damping != 0.0:
+            raise ValueError("_ArmQP assumes task gains of 1 and no posture LM damping")
+        nv = model.nv
+        self._model, self._data = model, configuration.data
+        self._site = model.site(frame_task.frame_name).id
+        self._jac = np.zeros((6, nv))
+        self._jacp, self._jacr = self._jac[:3], self._jac[3:]
+        self._damping = damping
+        self._frame_cost = frame_task.cost.copy()
+        self._frame_cost_col = self._frame_cost[:, None].copy()
+        self._frame_lm = frame_task.lm_damping
+        self._posture_target = posture_task.target_q.copy()
+        self._posture_cost = posture_task.cost.copy()
+        #: target pose of the site, as mink's wxyz_xyz
+        self.target = np.zeros(7)
+        self._W = np.zeros((6 + nv, nv))
+        self._W[6:] = self._posture_cost[:, None] * np.eye(nv)
+        self._neg_e = np.zeros(6 + nv)
+        self._diff = np.zeros(nv)
+        lim, vel = configuration_limit, velocity_limit
+        nl = len(lim.indices)
+        self._lim_idx, self._lim_gain = lim.indices, lim.gain
+        self._upper = lim.upper[lim.indices] if nl else np.zeros(0)
+        self._lower = lim.lower[lim.indices] if nl else np.zeros(0)
+        rows = ([lim.projection_matrix, -lim.projection_matrix] if nl else []) + [
+            vel.projection_matrix, -vel.projection_matrix]
+        self.G = np.vstack(rows)
+        self.h = np.hstack([np.zeros(2 * nl), dt * vel.limit, dt * vel.limit])
+        self._h_upper, self._h_lower = self.h[:nl], self.h[nl : 2 * nl]
+
+    def set_target(self, pos: np.ndarray, rot: np.ndarray) -> None:
+        """Target pose of the tracked site: position ``pos`` [m], rotation matrix ``rot`` (3, 3)."""
+        mujoco.mju_mat2Quat(self.target[:4], rot.ravel())
+        self.target[4:] = pos
+
+    def build(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(H, c)`` at the configuration's current kinematics; :attr:`h` is updated in place."""
+        d, W, ne, site = self._data, self._W, self._neg_e, self._site
+        # FrameTask: error log(T_bt) and Jacobian -jlog(T_tb) J_body (J_body: site Jacobian in the site frame)
+        mujoco.mj_jacSite(self._model, d, self._jacp, self._jacr, site)
+        xmat = d.site_xmat[site]
+        frame = _lie.xmat_xpos_to_wxyz_xyz(xmat, d.site_xpos[site])
+        jac = _lie.se3_rotation_adjoint_from_xmat(xmat) @ self._jac
+        jacobian = -_lie.se3_jlog(_lie.se3_inverse_multiply(self.target, frame)) @ jac
+        np.multiply(self._frame_cost_col, jacobian, out=W[:6])
+        np.multiply(self._frame_cost, _lie.se3_rminus(self.target, frame), out=ne[:6])
+        mu = self._frame_lm * float(ne[:6] @ ne[:6])
+        # PostureTask: error q - q_home (hinge joints)
+        q = d.qpos
+        np.subtract(q, self._posture_target, out=self._diff)
+        np.multiply(self._posture_cost, self._diff, out=ne[6:])
+        H = W.T @ W
+        H.ravel()[:: H.shape[0] + 1] += self._damping + mu
+        c = ne @ W
+        # ConfigurationLimit: upper rows, then lower rows
+        if self._h_upper.size:
+            ql = q[self._lim_idx]
+            np.subtract(self._upper, ql, out=self._h_upper)
+            self._h_upper *= self._lim_gain
+            np.subtract(ql, self._lower, out=self._h_lower)
+            self._h_lower *= self._lim_gain
+        return H, c
 
 
 class ArmIK:
@@ -135,8 +229,11 @@ class ArmIK:
         self.tasks = [self.frame_task, self.posture_task]
         self.limits = [
             mink.ConfigurationLimit(self.model),
-            _ConstantVelocityLimit(self.model, {n: IK_VELOCITY_LIMIT for n in _scene.ARM_JOINTS}),
+            mink.VelocityLimit(self.model, {n: IK_VELOCITY_LIMIT for n in _scene.ARM_JOINTS}),
         ]
+        self._qp = None if _lie is None else _ArmQP(
+            self.configuration, self.frame_task, self.posture_task, *self.limits, control_dt, IK_DAMPING
+        )
         self._site_id = self.model.site(site).id
         self._arm_vadr = np.array([self.model.joint(n).dofadr[0] for n in _scene.ARM_JOINTS])
         #: last IK velocity (nv,), in [rad/s]
@@ -152,7 +249,7 @@ class ArmIK:
     @property
     def q_arm(self) -> np.ndarray:
         """(6,) current IK arm joint angles (the servo targets), in [rad]."""
-        return self.configuration.q[self._arm_qadr]
+        return self.configuration.data.qpos[self._arm_qadr]
 
     def site_pos(self) -> np.ndarray:
         """World position of the tracked site in the IK model, in [m]."""
@@ -161,27 +258,33 @@ class ArmIK:
     def step(self, pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
         """One IK step toward the site pose (``pos`` [m], ``rot`` (3, 3)); returns the (6,) servo targets.
 
-        The QP is mink's (:func:`mink.build_ik`), solved with daqp directly (what
-        :func:`mink.solve_ik` does, minus its per-call limit check and the
-        qpsolvers wrapper, which cost more than the solve). When the target has
-        not moved and the last IK speed is below :data:`REST_VELOCITY`, the
-        solve is skipped and the targets held.
+        The QP is mink's (:func:`mink.build_ik`), assembled by :class:`_ArmQP`
+        and solved with daqp directly (what :func:`mink.solve_ik` does, minus its
+        per-call limit check and the qpsolvers wrapper, which cost more than the
+        solve). When the target has not moved and the last IK speed is below
+        :data:`REST_VELOCITY`, the solve is skipped and the targets held.
 
         Raises:
             mink.NoSolutionFound: the QP has no solution (the caller turns it into a failure).
         """
         if (
             self._last is not None
+            and float(np.abs(self.velocity).max()) < REST_VELOCITY
             and np.array_equal(pos, self._last[0])
             and np.array_equal(rot, self._last[1])
-            and float(np.abs(self.velocity).max()) < REST_VELOCITY
         ):
             self.velocity[:] = 0.0  # converged on a still target: the QP would return (almost) zero
             return self.q_arm
         self._last = (np.array(pos, dtype=float), np.array(rot, dtype=float))
-        self.frame_task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rot), pos))
-        problem = mink.build_ik(self.configuration, self.tasks, self.dt, IK_DAMPING, self.limits)
-        x, _, exitflag, _ = daqp.solve(problem.P, problem.q, problem.G, problem.h, self._blower(problem.h.size))
+        if self._qp is not None:
+            self._qp.set_target(self._last[0], self._last[1])
+            P, c = self._qp.build()
+            G, h = self._qp.G, self._qp.h
+        else:
+            self.frame_task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rot), pos))
+            problem = mink.build_ik(self.configuration, self.tasks, self.dt, IK_DAMPING, self.limits)
+            P, c, G, h = problem.P, problem.q, problem.G, problem.h
+        x, _, exitflag, _ = daqp.solve(P, c, G, h, self._blower(h.size))
         if exitflag < 1:
             raise mink.NoSolutionFound("daqp")
         vel = np.asarray(x) / self.dt
