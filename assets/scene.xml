@@ -24,7 +24,7 @@
     <light name="key" pos="0.6 -1.0 2.6" dir="-0.25 0.4 -1" diffuse="0.6 0.6 0.6" castshadow="true"/>
     <light name="fill" pos="-1.0 1.0 2.4" dir="0.4 -0.4 -1" diffuse="0.3 0.3 0.3" castshadow="false"/>
     <geom name="floor" type="plane" size="4 4 0.05" material="floor" contype="1" conaffinity="1"/>
-    <camera name="overview" pos="1.55 -1.45 1.75" xyaxes="0.68 0.73 0 -0.38 0.35 0.86"/>
+    <camera name="overview" pos="0.55 -1.1 1.6" xyaxes="0.848 0.530 -0.000 -0.230 0.367 0.901"/>
     <camera name="top" pos="0 0 2.3" xyaxes="1 0 0 0 1 0"/>
     <camera name="side" pos="0 -1.9 1.15" xyaxes="1 0 0 0 0.2 0.98"/>
   </worldbody>
