@@ -200,6 +200,14 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     tasks = args.tasks or task_names()
     specs = sweep.plan_sweep(tasks, args.methods, args.protocols, args.positions, args.demos, args.seed)
     out = Path(args.out)
+    results_path = out / sweep.RESULTS_FILE
+    if args.fresh and results_path.exists():
+        results_path.unlink()
+    wanted = {s.key for s in specs}
+    done = sum(sweep.result_key(r) in wanted for r in sweep.load_results(results_path))
+    if done:
+        print(f"{PROG}: resuming: {done} of {len(specs)} episodes already in {results_path} "
+              "(use --fresh to recompute them, e.g. after changing the code)", file=sys.stderr)
     t0 = time.perf_counter()
     try:
         results = sweep.run_sweep(specs, out, workers=args.workers, executor=args.executor,
@@ -352,6 +360,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--executor", choices=("local", "ray"), default="local",
                    help="local process pool or Ray (RAY_ADDRESS for a cluster)")
     p.add_argument("--out", default="eval_results", metavar="DIR", help="output folder (default eval_results)")
+    p.add_argument("--fresh", action="store_true", help="discard the results already in --out and recompute")
     p.add_argument("--no-plots", action="store_true", help="skip the plots (summary.json and report.md only)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print summary.json on stdout")

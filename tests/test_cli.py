@@ -137,6 +137,12 @@ def test_eval_writes_results_summary_and_report(capsys, fake_physics, tmp_path):
     assert "fake_line  oracle   success test1 1.00 (2/2)" in printed
     assert main(argv) == 0  # resume: nothing left to do, nothing appended
     assert len((out / "results.jsonl").read_text().splitlines()) == 8
+    assert "resuming: 8 of 8 episodes already in" in capsys.readouterr().err
+    with open(out / "results.jsonl", "a") as fh:
+        fh.write('{"task": "fake_line", "position": 1, "demo": 9, "protocol": "test1", "method": "tp", "seed": 0}\n')
+    assert main([*argv, "--fresh"]) == 0  # recompute: the old file (and its stray line) is gone
+    assert len((out / "results.jsonl").read_text().splitlines()) == 8
+    assert "resuming" not in capsys.readouterr().err
 
 
 def test_console_script_error_is_one_line_without_traceback():
