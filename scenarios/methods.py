@@ -2,7 +2,11 @@
 
 Built-in names (DESIGN.md "Command line"):
 
-- ``tp``: the thesis' TP-inference (:class:`tpinfer.TPInference`),
+- ``tp``: the thesis' TP-inference (:class:`tpinfer.TPInference`, thesis settings: rigid 3-D
+  Procrustes, λ = 1e-3 m²),
+- ``tp-planar``: the same with the frames' rotations restricted to yaw (the table tasks'
+  cups do not tilt, ``planar_axis="z"``) and λ = 1e-5 m² (a 3 mm standard-deviation
+  floor instead of 3.2 cm, for data in metres),
 - ``promp``: the interaction ProMP benchmark (:class:`tpinfer.InteractionProMP`),
 - ``dmp``: the DMP interaction primitive (:class:`tpinfer.DMPInteractionPrimitive`),
 - ``mean``: the training mean, no inference (:class:`tpinfer.MeanTrajectory`),
@@ -38,14 +42,21 @@ import numpy as np
 from tpinfer import Demonstration, Frame, Prediction, TPInferError, resample
 
 #: Built-in method names, in the order the CLI lists them.
-BUILTIN_METHODS: tuple[str, ...] = ("tp", "promp", "mean", "oracle", "dmp")
+BUILTIN_METHODS: tuple[str, ...] = ("tp", "tp-planar", "promp", "mean", "oracle", "dmp")
 
 #: Where each inference method lives (module, class).
 _CLASSES: dict[str, tuple[str, str]] = {
     "tp": ("tpinfer", "TPInference"),
+    "tp-planar": ("tpinfer", "TPInference"),
     "promp": ("tpinfer", "InteractionProMP"),
     "mean": ("tpinfer", "MeanTrajectory"),
     "dmp": ("tpinfer", "DMPInteractionPrimitive"),
+}
+
+
+#: Fixed constructor keywords of built-in variants (a task's ``method_options`` may override them).
+_PRESETS: dict[str, dict[str, Any]] = {
+    "tp-planar": {"planar_axis": "z", "reg": 1e-5},
 }
 
 
@@ -294,7 +305,8 @@ def _import_user_module(mod_name: str) -> ModuleType:
 def _options(cls: type, name: str, task: Any, seed: int | None = None) -> dict[str, Any]:
     """Constructor keywords for a built-in method on ``task`` (only those ``cls`` accepts)."""
     hook = getattr(task, "method_options", None)
-    opts: dict[str, Any] = dict(hook(name) or {}) if callable(hook) else {}
+    opts: dict[str, Any] = dict(_PRESETS.get(name, {}))
+    opts.update(dict(hook(name) or {}) if callable(hook) else {})
     try:
         params = inspect.signature(cls).parameters
     except (TypeError, ValueError):

@@ -1,0 +1,31 @@
+"""The built-in method variants: ``tp-planar`` is TP-inference with planar frames and a small λ."""
+
+import numpy as np
+import pytest
+
+from scenarios.dataset import generate_task_demos
+from scenarios.methods import check_method, make_method, method_names
+from scenarios.tasks import get_task
+from tpinfer.metrics import task_point_error
+
+
+def test_tp_planar_is_registered_with_its_settings():
+    assert "tp-planar" in method_names()
+    assert check_method("tp-planar") == "tp-planar"
+    model = make_method("tp-planar", task=get_task("cuppile")).model
+    assert model.planar_axis == "z" and model.reg == pytest.approx(1e-5)
+    thesis = make_method("tp", task=get_task("cuppile")).model
+    assert thesis.planar_axis is None and thesis.reg == pytest.approx(1e-3)
+
+
+def test_tp_planar_beats_the_thesis_setting_on_held_out_cup_placements():
+    task = get_task("cuppile")
+    demos = generate_task_demos(task, [2], seed=0)
+    errors = {"tp": [], "tp-planar": []}
+    for k, test in enumerate(demos):
+        train = [d for i, d in enumerate(demos) if i != k]
+        known = {"human": test.frames["human"], "robot": test.frames["robot"]}
+        for name in errors:
+            pred = make_method(name, task=task).fit(train).predict(test, known)
+            errors[name].append(task_point_error(pred.robot, test.robot, task.task_point(test)))
+    assert np.mean(errors["tp-planar"]) < 0.5 * np.mean(errors["tp"])
