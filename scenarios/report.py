@@ -159,8 +159,9 @@ def ordering_sentence(row: dict[str, Any]) -> str:
         return f"- {where}: not measured here (thesis: {thesis})."
     ours = "TP-inference lower" if row["ours_tp"] < row["ours_promp"] else "ProMP lower"
     verdict = "agrees with" if row["agrees"] else "differs from"
-    return (f"- {where}: {ours} ({row['ours_tp']:.4f} m vs {row['ours_promp']:.4f} m); "
-            f"this {verdict} the thesis ({thesis}: {row['thesis_tp']:.4f} m vs {row['thesis_promp']:.4f} m).")
+    return (f"- {where}: {ours} (TP-inference {row['ours_tp']:.4f} m, ProMP {row['ours_promp']:.4f} m); "
+            f"this {verdict} the thesis ({thesis}: TP-inference {row['thesis_tp']:.4f} m, "
+            f"ProMP {row['thesis_promp']:.4f} m).")
 
 
 def physics_sentences(summary: dict[str, Any]) -> list[str]:
