@@ -419,22 +419,34 @@ def finger_clearance(model: mujoco.MjModel, angles) -> np.ndarray:
     a = np.asarray(angles, dtype=float)
     data = mujoco.MjData(model)
     qadr = [model.joint(n).qposadr[0] for n in FINGER_JOINTS]
+    meshes = _finger_meshes(model)  # looked up once: the same for every angle
     out = np.empty(a.size)
     for i, ang in enumerate(a.reshape(-1)):
         data.qpos[qadr] = ang
         mujoco.mj_kinematics(model, data)
-        out[i] = hand_clearance(model, data)
+        out[i] = hand_clearance(model, data, meshes)
     return out.reshape(a.shape)
 
 
-def hand_clearance(model: mujoco.MjModel, data: mujoco.MjData) -> float:
-    """The :func:`finger_clearance` radius [m] of the hand as it is in ``data`` (after a forward pass)."""
+def _finger_meshes(model: mujoco.MjModel) -> list[tuple[int, np.ndarray]]:
+    """``(geom id, (V, 3) mesh vertices in the geom frame)`` of every finger mesh geom (:func:`_finger_geoms`)."""
+    out = []
+    for g in _finger_geoms(model):
+        mid = model.geom_dataid[g]
+        out.append((g, model.mesh_vert[model.mesh_vertadr[mid] : model.mesh_vertadr[mid] + model.mesh_vertnum[mid]]))
+    return out
+
+
+def hand_clearance(model: mujoco.MjModel, data: mujoco.MjData,
+                   meshes: list[tuple[int, np.ndarray]] | None = None) -> float:
+    """The :func:`finger_clearance` radius [m] of the hand as it is in ``data`` (after a forward pass).
+
+    ``meshes``: the finger meshes (:func:`_finger_meshes`) when the caller already has them.
+    """
     gs = model.site(GRASP_SITE).id
     R, p = data.site_xmat[gs].reshape(3, 3), data.site_xpos[gs]
     best = math.inf
-    for g in _finger_geoms(model):
-        mid = model.geom_dataid[g]
-        v = model.mesh_vert[model.mesh_vertadr[mid] : model.mesh_vertadr[mid] + model.mesh_vertnum[mid]]
+    for g, v in _finger_meshes(model) if meshes is None else meshes:
         local = (data.geom_xpos[g] + v @ data.geom_xmat[g].reshape(3, 3).T - p) @ R  # in the grasp frame
         low = local[:, 2] > -FINGER_CLEARANCE_HEIGHT
         if low.any():
