@@ -279,6 +279,16 @@ def grid_cell(setup: Setup, k: int) -> np.ndarray:
     return setup.human_frame.apply(local)[:2]
 
 
+def start_spot(setup: Setup, spot, rng: np.random.Generator, var: Variability) -> np.ndarray:
+    """World bottom centre (3,) of an object the human picks up at ``spot`` (human frame (x, y), in [m]).
+
+    The spot is jittered uniformly within ``+-var.start_jitter`` (one draw of two numbers from ``rng``).
+    """
+    local = np.array([*spot, 0.0])
+    local[:2] += rng.uniform(-var.start_jitter, var.start_jitter, 2)
+    return setup.human_frame.apply(local)
+
+
 def check_on_table(point, what: str, setup: Setup, margin: float = 0.04, fix: str = "move the placement region"
                    ) -> None:
     """Raise :class:`UnreachableSetupError` when a world point is off the table top (``fix``: the hint)."""
@@ -704,6 +714,14 @@ def gripper_schedule(close: float, open_: float | None, steps: int = DEFAULT_STE
 def step_of(fraction: float, steps: int = DEFAULT_STEPS) -> int:
     """The normalised step index nearest a time fraction."""
     return int(np.clip(round(fraction * (steps - 1)), 0, steps - 1))
+
+
+def merge_events(human_events: dict[str, float], robot_events: dict[str, float]) -> dict[str, float]:
+    """The ``meta["events"]`` of a demonstration: the ``human_*`` fractions of the human path's
+    events and the ``robot_*`` fractions of the robot path's (``MinJerkPath.fractions``)."""
+    events = {key: val for key, val in human_events.items() if key.startswith("human_")}
+    events.update({key: val for key, val in robot_events.items() if key.startswith("robot_")})
+    return events
 
 
 def bulge_point(a, b, frac: float, up: float, bulge: float) -> np.ndarray:

@@ -47,9 +47,7 @@ class Cuppile(ViaPointTask):
         up = np.array([0.0, 0.0, 1.0])
 
         # -- the human: from the cup's start spot to the placement (cup centre)
-        start_local = np.array([*setup.human_cups[0], 0.0])
-        start_local[:2] += rng.uniform(-var.start_jitter, var.start_jitter, 2)
-        s_bottom = hf.apply(start_local)
+        s_bottom = D.start_spot(setup, setup.human_cups[0], rng, var)
         p_bottom = np.asarray(placement.b)
         S = s_bottom + up * cup.centre
         P = p_bottom + up * (cup.centre + RELEASE_CLEARANCE)

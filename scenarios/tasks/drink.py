@@ -83,9 +83,7 @@ class Drink(ViaPointTask):
         hf, rf = setup.human_frame, setup.robot_frame
         style = D.Style.draw(var, rng, heavy=True)
 
-        start_local = np.array([*setup.human_cups[0], 0.0])
-        start_local[:2] += rng.uniform(-var.start_jitter, var.start_jitter, 2)
-        b_bottom = hf.apply(start_local)
+        b_bottom = D.start_spot(setup, setup.human_cups[0], rng, var)
         S = b_bottom + up * D.BOTTLE_HEIGHT  # the spout
         c_bottom = np.asarray(placement.b)
         Cc = c_bottom + up * cup.centre
@@ -134,11 +132,9 @@ class Drink(ViaPointTask):
         D.check_reach(setup, robot, f"the robot movement of demonstration {k}")
 
         hev, rev = human_path.fractions(), robot_path.fractions()
-        events = {key: val for key, val in hev.items() if key.startswith("human_")}
-        events.update({key: val for key, val in rev.items() if key.startswith("robot_")})
         meta = {
             "robot_duration": robot_path.duration,
-            "events": events,
+            "events": D.merge_events(hev, rev),
             "carries": [{"obj": "bottle", "grasp": 0.0, "release": hev["human_release"]}],
             "objects": [
                 {"name": "bottle", "kind": "bottle", "pos": b_bottom.tolist(), "yaw": 0.0},

@@ -142,12 +142,10 @@ class Signature(ViaPointTask):
         D.check_reach(setup, robot, f"the robot movement of demonstration {k}")
 
         hev, rev = human_path.fractions(), robot_path.fractions()
-        events = {key: val for key, val in hev.items() if key.startswith("human_")}
-        events.update({key: val for key, val in rev.items() if key.startswith("robot_")})
         paper = hf.apply([*PAPER_CENTRE, 0.0])
         meta = {
             "robot_duration": robot_path.duration,
-            "events": events,
+            "events": D.merge_events(hev, rev),
             "carries": [],
             "objects": [{"name": "paper", "kind": "paper", "pos": paper.tolist(),
                          "yaw": float(setup.human_yaw - 0.5 * np.pi), "fixed": True}],

@@ -55,11 +55,7 @@ class Tower(ViaPointTask):
         style = D.Style.draw(var, rng)
         style2 = D.Style.draw(var, rng)
 
-        starts = []
-        for spot in setup.human_cups[:2]:
-            local = np.array([*spot, 0.0])
-            local[:2] += rng.uniform(-var.start_jitter, var.start_jitter, 2)
-            starts.append(hf.apply(local))
+        starts = [D.start_spot(setup, spot, rng, var) for spot in setup.human_cups[:2]]
         places = [of.apply([-0.5 * CUP_SPACING, 0.0, 0.0]), of.apply([0.5 * CUP_SPACING, 0.0, 0.0])]
         # the cup from the human's right (lower local y) goes to the place on their right
         loc_y = [hf.apply_inverse(p)[1] for p in places]
@@ -123,11 +119,9 @@ class Tower(ViaPointTask):
         D.check_reach(setup, robot, f"the robot movement of demonstration {k}")
 
         hev, rev = human_path.fractions(), robot_path.fractions()
-        events = {key: val for key, val in hev.items() if key.startswith("human_")}
-        events.update({key: val for key, val in rev.items() if key.startswith("robot_")})
         meta = {
             "robot_duration": robot_path.duration,
-            "events": events,
+            "events": D.merge_events(hev, rev),
             "carries": [{"obj": f"cup{i}", "grasp": hev[f"human_grasp{i}"], "release": hev[f"human_release{i}"]}
                         for i in (1, 2)],
             "objects": [
