@@ -39,9 +39,10 @@ from tpinfer import Demonstration
 #: Largest bottle tilt while pouring (from upright), in [rad], and its spread.
 POUR_TILT = 1.75
 POUR_TILT_SPREAD = 0.15
-#: Pause while pouring, in [s], and its spread.
+#: Pause while pouring, in [s] (each demonstration draws it within +-20 %).
 POUR_TIME = 1.0
-#: Height the robot lifts the cup by, and the lifted_and_held thresholds.
+#: Height the robot lifts the cup by, in [m], and the lifted_and_held thresholds: at least
+#: LIFT_MIN [m] above its start for the last HOLD_S [s] (the demonstration holds it HOLD_S + 0.5 s).
 LIFT = 0.12
 LIFT_MIN = 0.06
 HOLD_S = 1.0
