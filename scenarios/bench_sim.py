@@ -129,20 +129,8 @@ def render_fps_640x480(n: int = 30) -> float:
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, 0)
     mujoco.mj_forward(model, data)
-    try:
-        from sim.render import render_fps
-    except ImportError:  # renderer part not available: mujoco's own, shadows off
-        model.vis.quality.shadowsize = 0
-        with mujoco.Renderer(model, 480, 640) as r:
-            cam = model.camera("overview").id
-            for _ in range(2):
-                r.update_scene(data, cam)
-                r.render()
-            t0 = time.perf_counter()
-            for _ in range(n):
-                r.update_scene(data, cam)
-                r.render()
-            return n / (time.perf_counter() - t0)
+    from sim.render import render_fps  # imported here: the GL set-up only when this figure is measured
+
     return float(render_fps(model, data, 640, 480, n=n, preset="fast"))
 
 
@@ -152,6 +140,9 @@ def bench_sim(quick: bool = False) -> dict[str, float]:
     scene structure share it), the episode's build share, its ratio without the build, steps, success."""
     runs = [_episode_vs_bare() for _ in range(1 if quick else 3)]
     wall, bare, build, steps, ok = (np.median([r[i] for r in runs]) for i in range(5))
+    # the ratios are taken within each run (both halves under the same machine load), then the median
+    over = np.median([r[0] / r[1] for r in runs])
+    steps_over = np.median([(r[0] - r[2]) / r[1] for r in runs])
     t0 = time.perf_counter()
     S._compile(SCENE)
     compile_s = time.perf_counter() - t0
@@ -160,9 +151,9 @@ def bench_sim(quick: bool = False) -> dict[str, float]:
         "scene_compile_s": compile_s,
         "episode_wall_s": float(wall),
         "episode_bare_physics_s": float(bare),
-        "episode_over_physics": float(wall / bare),
+        "episode_over_physics": float(over),
         "episode_build_s": float(build),
-        "episode_steps_over_physics": float((wall - build) / bare),
+        "episode_steps_over_physics": float(steps_over),
         "episode_physics_steps": float(steps),
         "episode_success": float(ok),
     }
