@@ -432,8 +432,10 @@ class Variability:
                 raise ParameterError(f"Variability.{name} must be a finite number >= 0, got {v}")
         if not 0.0 <= self.big_move_prob <= 1.0:
             raise ParameterError(f"Variability.big_move_prob must lie in [0, 1], got {self.big_move_prob}")
-        if self.speed <= 0 or self.robot_speed <= 0 or self.rate < 10:
-            raise ParameterError("Variability: speed and robot_speed must be > 0 [m/s] and rate >= 10 [Hz]")
+        rates = (self.speed, self.robot_speed, self.rate)
+        if not (np.all(np.isfinite(rates)) and self.speed > 0 and self.robot_speed > 0 and self.rate >= 10):
+            raise ParameterError("Variability: speed and robot_speed must be finite and > 0 [m/s], rate finite "
+                                 f"and >= 10 [Hz]; got {self.speed}, {self.robot_speed}, {self.rate}")
         if max(self.speed_spread, self.robot_spread, self.timing, self.robot_timing) >= 1:
             raise ParameterError("Variability: speed_spread, robot_spread, timing and robot_timing must be < 1")
 
@@ -527,8 +529,8 @@ class MinJerkPath:
                  timing: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         if len(vias) < 2:
             raise ParameterError("MinJerkPath: needs at least two via-points")
-        if speed <= 0:
-            raise ParameterError(f"MinJerkPath: speed must be > 0 [m/s], got {speed}")
+        if not (speed > 0 and np.isfinite(speed)):
+            raise ParameterError(f"MinJerkPath: speed must be a finite number > 0 [m/s], got {speed}")
         self.vias = list(vias)
         pts = np.array([np.asarray(v.point, dtype=np.float64) for v in self.vias])
         if pts.shape[1] != 3 or not np.isfinite(pts).all():

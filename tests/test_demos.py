@@ -54,6 +54,8 @@ def test_min_jerk_path_rejects_bad_input():
     with pytest.raises(ParameterError):
         D.MinJerkPath([D.Via(np.zeros(3)), D.Via(np.ones(3))], speed=0.0)
     with pytest.raises(ParameterError):
+        D.MinJerkPath([D.Via(np.zeros(3)), D.Via(np.ones(3))], speed=np.nan)
+    with pytest.raises(ParameterError):
         D.MinJerkPath([D.Via(np.zeros(3)), D.Via(np.array([np.nan, 0, 0]))], speed=1.0)
 
 
@@ -70,7 +72,8 @@ def test_record_samples_at_the_mocap_rate_with_marker_noise():
 
 
 @pytest.mark.parametrize("field,value", [("overshoot", -0.01), ("noise", np.nan), ("big_move_prob", 1.5),
-                                         ("speed", 0.0), ("speed_spread", 1.0)])
+                                         ("speed", 0.0), ("speed", np.nan), ("robot_speed", np.inf),
+                                         ("rate", np.nan), ("speed_spread", 1.0)])
 def test_variability_rejects_out_of_range_values(field, value):
     with pytest.raises(ParameterError, match=field):
         D.Variability(**{field: value})
