@@ -191,12 +191,17 @@ def _plt():
 
 
 def _methods_of(results: Sequence[dict[str, Any]]) -> list[str]:
-    order = ["tp", "promp", "dmp", "mean", "oracle"]
+    order = list(_ORDER)
     found = {r["method"] for r in results}
     return [m for m in order if m in found] + sorted(found - set(order))
 
 
-_COLORS = {"tp": "tab:blue", "promp": "tab:green", "dmp": "tab:purple", "mean": "tab:gray", "oracle": "tab:orange"}
+_COLORS = {"tp": "tab:blue", "tp-planar": "tab:cyan", "promp": "tab:green", "dmp": "tab:purple", "mean": "tab:gray",
+           "oracle": "tab:orange"}
+#: Display order of the built-in methods; user methods follow, sorted.
+_ORDER = ("tp", "tp-planar", "promp", "dmp", "mean", "oracle")
+#: Methods drawn in the model and jerk plots (those that learn a model; not the oracle).
+_MODEL_METHODS = ("tp", "tp-planar", "promp", "dmp", "mean")
 
 
 def plot_boxes(results: Sequence[dict[str, Any]], task: str, metric: str, path: Path) -> Path | None:
@@ -242,7 +247,7 @@ def plot_success(summary: dict[str, Any], path: Path) -> Path | None:
         return None
     plt = _plt()
     methods = sorted({m for t in tasks for m in summary["tasks"][t]},
-                     key=lambda m: (["tp", "promp", "dmp", "mean", "oracle"] + [m]).index(m))
+                     key=lambda m: (list(_ORDER) + [m]).index(m))
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
     width = 0.8 / max(len(methods), 1)
     for ax, proto in zip(axes, ("test1", "test2"), strict=True):
@@ -441,7 +446,7 @@ def _make_plots(results: Sequence[dict[str, Any]], summary: dict[str, Any], plot
             p = plot_boxes(rs, task, metric, plot_dir / f"box_{task}_{metric}.png")
             if p:
                 made[f"{task}: {METRIC_LABEL[metric]} per position"] = p
-        model_methods = [m for m in _methods_of(rs) if m in ("tp", "promp", "dmp", "mean")]
+        model_methods = [m for m in _methods_of(rs) if m in _MODEL_METHODS]
         if not model_methods:
             continue
         # the model plot shows the Test 1 episode with the largest task error of the first method (Fig 6.3)
