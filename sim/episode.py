@@ -115,7 +115,6 @@ class Episode:
             g for g in self.robot_geom_ids if m.body(int(m.geom_bodyid[g])).name.split("/")[-1].startswith("b_finger")
         )
         self.paper_geom_ids = frozenset(g for o in scene.objects if o.kind == "paper" for g in self.geom_ids(o.name))
-        self._arm_qadr = np.array([m.joint(n).qposadr[0] for n in _scene.ARM_JOINTS])
         self._arm_act = np.array(
             [m.actuator(f"{_scene.ROBOT_PREFIX}servo_{n.split('/')[-1]}").id for n in _scene.ARM_JOINTS]
         )
@@ -249,9 +248,7 @@ class Episode:
             ik = ArmIK(self.scene, site, self._servo_q.copy(), self.control_dt)
             self._ik[site] = ik
         else:
-            q = ik.configuration.q.copy()
-            q[ik._arm_qadr] = self._servo_q
-            ik.configuration.update(q)
+            ik.set_q_arm(self._servo_q)
         return ik
 
     def execute(self, plan: RobotPlan) -> None:
@@ -297,7 +294,7 @@ class Episode:
         base = np.asarray(self.scene.robot_base, dtype=float)
         yaws = face_base_yaw(base, targets) if plan.yaw == "face_base" else np.full(len(tk), float(plan.yaw))
         rots = [top_down_rotation(y) for y in yaws]
-        if plan.site == "tool":  # the pen's frame is the pinch frame turned half a turn about x
+        if tool:  # the pen's frame is the pinch frame turned half a turn about x
             rots = [r * _FLIP_YZ for r in rots]
 
         ik = self._arm_ik(site_name)

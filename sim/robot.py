@@ -251,6 +251,12 @@ class ArmIK:
         """(6,) current IK arm joint angles (the servo targets), in [rad]."""
         return self.configuration.data.qpos[self._arm_qadr]
 
+    def set_q_arm(self, q_arm: np.ndarray) -> None:
+        """Set the IK configuration's (6,) arm joints to ``q_arm`` [rad] (e.g. the servo targets now)."""
+        q = self.configuration.q.copy()
+        q[self._arm_qadr] = q_arm
+        self.configuration.update(q)
+
     def site_pos(self) -> np.ndarray:
         """World position of the tracked site in the IK model, in [m]."""
         return self.configuration.data.site_xpos[self._site_id]
