@@ -31,6 +31,17 @@ def test_the_four_thesis_tasks_are_registered():
         get_task("juggling")
 
 
+def test_n_positions_follows_from_the_setups():
+    from scenarios.tasks.base import ViaPointTask
+
+    for name in TASKS:
+        task = get_task(name)
+        if isinstance(task, ViaPointTask):
+            assert task.n_positions == len(task.setups)
+    with pytest.raises(ParameterError, match="n_positions = 3 but 1 setups"):
+        type("Contradicting", (ViaPointTask,), {"setups": D.DEFAULT_SETUPS[:1], "n_positions": 3})
+
+
 @pytest.mark.parametrize("name", TASKS)
 def test_task_generates_valid_demonstrations(name, generated):
     task = get_task(name)

@@ -129,7 +129,7 @@ class ViaPointTask(Task):
     demonstration's ``meta`` (schema in the module docstring).
 
     Class attributes:
-        setups: the default setups (positions 1..n_positions).
+        setups: the default setups (positions 1..n_positions; ``n_positions = len(setups)``).
         cup_radius: radius [m] used for the validity shift (1.5 radii).
         tool: ``"pen"`` for a hand-mounted tool, else None.
         withdraw_s: duration of the replayed hand withdrawal after the recording, in [s].
@@ -144,6 +144,16 @@ class ViaPointTask(Task):
     tool: str | None = None
     withdraw_s: float = 0.8
     open_aperture: float | None = None
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        """``n_positions`` follows from ``setups`` (one source of truth); a contradicting one is a bug."""
+        super().__init_subclass__(**kwargs)
+        if not cls.setups:
+            return
+        if "n_positions" in cls.__dict__ and cls.n_positions != len(cls.setups):
+            raise ParameterError(f"{cls.__name__}: n_positions = {cls.n_positions} but {len(cls.setups)} setups; "
+                                 "drop n_positions (it follows from setups)")
+        cls.n_positions = len(cls.setups)
 
     # -- generation -------------------------------------------------------
     def generate(self, position: int, rng: np.random.Generator, variability=None) -> list[Demonstration]:

@@ -34,8 +34,7 @@ class Cuppile(ViaPointTask):
     """Pile the robot's cup on the cup the human placed."""
 
     name = "cuppile"
-    n_positions = 5
-    setups = D.DEFAULT_SETUPS
+    setups = D.DEFAULT_SETUPS  # positions 1-5
     cup_radius = D.CUP.radius
     yaw_spread = 0.35
 

@@ -69,8 +69,7 @@ class Drink(ViaPointTask):
     """Pour a drink; the robot picks the cup up afterwards."""
 
     name = "drink"
-    n_positions = 5
-    setups = D.DEFAULT_SETUPS
+    setups = D.DEFAULT_SETUPS  # positions 1-5
     cup_radius = D.CUP.radius
     yaw_spread = 0.35
     #: The open hand is pre-shaped to clear the cup by 1.2 cm (finger angle 0.65 rad instead of fully

@@ -95,8 +95,7 @@ class Signature(ViaPointTask):
     """Sign at the spot the human points to."""
 
     name = "signature"
-    n_positions = 1
-    setups = (SIGNATURE_SETUP,)
+    setups = (SIGNATURE_SETUP,)  # one position (the arm's reach, app. A)
     cup_radius = D.CUP.radius
     tool = "pen"
     yaw_offset = -0.5 * np.pi

@@ -41,8 +41,7 @@ class Tower(ViaPointTask):
     """Build a tower of three tapered cups with the human."""
 
     name = "tower"
-    n_positions = 5
-    setups = D.DEFAULT_SETUPS
+    setups = D.DEFAULT_SETUPS  # positions 1-5
     cup_radius = D.CUP.radius
     yaw_offset = 0.5 * np.pi
     yaw_spread = 0.6
