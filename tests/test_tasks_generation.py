@@ -9,7 +9,7 @@ import pytest
 from scenarios import demos as D
 from scenarios.tasks import get_task, task_names
 from scenarios.tasks.base import UnknownTaskError
-from tpinfer import ParameterError, ShapeError, check_demonstrations
+from tpinfer import NonFiniteError, ParameterError, ShapeError, check_demonstrations
 
 TASKS = task_names()
 
@@ -107,6 +107,8 @@ def test_scene_replay_and_plan_follow_the_demonstration(name, generated):
         task.robot_plan(d.robot[:, :2], d.gripper, d)
     with pytest.raises(ShapeError):
         task.robot_plan(d.robot, d.gripper[:-1], d)
+    with pytest.raises(NonFiniteError):
+        task.robot_plan(np.where(np.arange(len(d.robot))[:, None] == 5, np.nan, d.robot), d.gripper, d)
 
 
 @pytest.mark.parametrize("position", [0, 6])

@@ -42,7 +42,7 @@ from collections.abc import Callable
 import numpy as np
 
 from sim.types import Carry, HumanReplay, ObjectSpec, RobotPlan, SceneSpec
-from tpinfer import Demonstration, ParameterError, ShapeError, TPInferError
+from tpinfer import Demonstration, NonFiniteError, ParameterError, ShapeError, TPInferError
 
 #: A physical predicate: a function of the finished episode (``sim.episode.Episode``) -> bool.
 Predicate = Callable[..., bool]
@@ -253,7 +253,8 @@ class ViaPointTask(Task):
         if gripper.shape != (robot.shape[0],):
             raise ShapeError(f"{self.name}: gripper must have shape ({robot.shape[0]},), got {gripper.shape}")
         if not (np.isfinite(robot).all() and np.isfinite(gripper).all()):
-            raise ShapeError(f"{self.name}: robot trajectory and gripper must be finite (no NaN/inf)")
+            raise NonFiniteError(f"{self.name}: robot trajectory and gripper must be finite (no NaN/inf); "
+                                 "check the method's prediction")
         dur = float(_meta(demo, "robot_duration"))
         times = np.linspace(0.0, dur, robot.shape[0])
         return RobotPlan(times=times, points=robot, gripper=np.clip(gripper, 0.0, 1.0),
