@@ -274,7 +274,7 @@ class Episode:
         finger_open = (
             _scene.FINGER_OPEN
             if plan.open_aperture is None
-            else _scene.open_finger_angle(self.model, plan.open_aperture)
+            else _scene.open_finger_angle(self.model, plan.open_aperture, scene=self.scene)
         )
         self.info["finger_open_rad"] = finger_open
         site_name = {"tool": _scene.TOOL_SITE, "pinch": _scene.PINCH_SITE, "held": _scene.GRASP_SITE}[plan.site]

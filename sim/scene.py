@@ -454,17 +454,29 @@ def hand_clearance(model: mujoco.MjModel, data: mujoco.MjData,
     return best
 
 
-def open_finger_angle(model: mujoco.MjModel, clearance: float) -> float:
+def open_finger_angle(model: mujoco.MjModel, clearance: float, *, scene: SceneSpec | None = None) -> float:
     """The finger angle [rad] whose :func:`finger_clearance` is ``clearance`` [m] (a pre-shaped open hand).
 
     Interpolated in a table measured on ``model`` every 0.01 rad between
     :data:`FINGER_OPEN` and :data:`FINGER_CLOSED_LIMIT` (the clearance falls
-    monotonically as the fingers close).
+    monotonically as the fingers close). With ``scene``, the spec ``model`` was
+    built from (:func:`build_scene`), the table is measured once per scene
+    structure and reused (about 20 ms saved per episode): the hand's
+    kinematics do not depend on where the free objects start.
 
     Raises:
         SimError: ``clearance`` is not finite or lies outside what the hand can pre-shape.
     """
-    angles, radii = _clearance_table(model)
+    if scene is None:
+        angles, radii = _clearance_table(model)
+    else:
+        key = _structure_key(scene)
+        table = _CLEARANCE_CACHE.get(key)
+        if table is None:
+            table = _CLEARANCE_CACHE[key] = _clearance_table(model)
+            while len(_CLEARANCE_CACHE) > _MODEL_CACHE_SIZE:
+                _CLEARANCE_CACHE.pop(next(iter(_CLEARANCE_CACHE)))
+        angles, radii = table
     c = float(clearance)
     if not (math.isfinite(c) and radii[-1] <= c <= radii[0]):
         raise SimError(
@@ -474,10 +486,17 @@ def open_finger_angle(model: mujoco.MjModel, clearance: float) -> float:
     return float(np.interp(c, radii[::-1], angles[::-1]))
 
 
+#: Clearance tables of :func:`open_finger_angle` by scene structure (:func:`_structure_key`).
+_CLEARANCE_CACHE: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+
+
 def _clearance_table(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
-    """Finger angles [rad] every 0.01 rad from open to closed and their (monotone) clearance radii [m]."""
+    """Finger angles [rad] every 0.01 rad from open to closed and their (monotone) clearance radii [m], read-only."""
     angles = np.linspace(FINGER_OPEN, FINGER_CLOSED_LIMIT, round((FINGER_CLOSED_LIMIT - FINGER_OPEN) / 0.01) + 1)
-    return angles, np.minimum.accumulate(finger_clearance(model, angles))
+    radii = np.minimum.accumulate(finger_clearance(model, angles))
+    angles.setflags(write=False)
+    radii.setflags(write=False)
+    return angles, radii
 
 
 def _add_home_key(model: mujoco.MjModel, scene: SceneSpec) -> None:

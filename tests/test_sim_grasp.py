@@ -201,6 +201,15 @@ def test_finger_clearance_falls_as_the_fingers_close_and_open_finger_angle_inver
             S.open_finger_angle(m, bad)
 
 
+def test_open_finger_angle_cached_per_scene_structure_equals_the_measured_one():
+    """The table cached for a seat is the one measured on any model of it (the cup's start does not matter)."""
+    moved_cup = ObjectSpec("cup_r", "cup", (PICK[0] + 0.05, PICK[1] - 0.03, PICK[2]))
+    first, moved = _episode(), Episode(SceneSpec(BASE, YAW, objects=(moved_cup,)))
+    for ep in (first, moved, first):
+        for c in (0.036, 0.042, 0.06):
+            assert S.open_finger_angle(ep.model, c, scene=ep.scene) == S.open_finger_angle(ep.model, c)
+
+
 @pytest.mark.parametrize("aperture, from_closed", [(0.036, False), (0.045, False), (0.055, False), (0.045, True)])
 def test_open_hand_takes_the_declared_pre_shape(aperture, from_closed):
     """The fingertips end at the declared clearance, closing from open or opening from a closed hand."""
