@@ -62,7 +62,7 @@ from typing import Any
 
 import numpy as np
 
-from tpinfer import DEFAULT_STEPS, DataFileError, Demonstration, Frame, TPInferError, resample
+from tpinfer import DEFAULT_STEPS, DataFileError, Demonstration, Frame, ParameterError, TPInferError, resample
 
 #: Motive Y-up -> testbed Z-up: ``p_z_up = M @ p_y_up``.
 Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
@@ -239,6 +239,10 @@ class MocapMapping:
     planar: bool = True
     steps: int = DEFAULT_STEPS
     max_gap_s: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.max_gap_s) and self.max_gap_s >= 0):  # a NaN would interpolate every gap
+            raise ParameterError(f"MocapMapping.max_gap_s must be a finite time >= 0 in [s], got {self.max_gap_s!r}")
 
 
 def _span(times: np.ndarray, x: np.ndarray, name: str, max_gap: float, where: str) -> tuple[np.ndarray, np.ndarray]:

@@ -13,7 +13,7 @@ from scenarios.mocap import (
     read_motive_csv,
     write_motive_csv,
 )
-from tpinfer import DataFileError, Frame
+from tpinfer import DataFileError, Frame, ParameterError
 
 FIXTURE = Path(__file__).parent / "fixtures" / "motive_take.csv"
 
@@ -111,5 +111,7 @@ def test_bad_files_raise_data_file_errors(tmp_path):
         demonstration_from_take(take, MocapMapping(frames={"object": "table"}))
     with pytest.raises(DataFileError, match="occluded"):
         demonstration_from_take(take, MocapMapping(max_gap_s=0.01))
+    with pytest.raises(ParameterError, match="max_gap_s"):
+        MocapMapping(max_gap_s=float("nan"))
     with pytest.raises(DataFileError, match="no files"):
         load_motive_demos([])
