@@ -134,16 +134,41 @@ def _planar(M: np.ndarray, axis: int, mirrored: bool) -> tuple[np.ndarray, float
     return A, h + m[axis][axis]
 
 
-def _m_step(X: np.ndarray, Y: np.ndarray, wn: np.ndarray, scaling: bool, reflection: bool,
-            axis: int | None) -> _Fit:
+@dataclass(frozen=True)
+class _Moments:
+    """The per-step products one M-step reads, built once per match.
+
+    With ``x̄ = w @ X`` and ``ȳ = w @ Y`` (the start weights), the columns of ``G`` (T, D² + 2D + 1)
+    are ``(y - ȳ)(x - x̄)ᵀ`` (D², row-major), ``x - x̄``, ``y - ȳ`` and ``||x - x̄||²``: every weighted
+    sum of an M-step is one product ``wn @ G`` (centred, so no large cancellation).
+    """
+
+    G: np.ndarray
+    x0: np.ndarray
+    y0: np.ndarray
+
+    @classmethod
+    def of(cls, X: np.ndarray, Y: np.ndarray, w: np.ndarray) -> _Moments:
+        T, D = X.shape
+        x0, y0 = w @ X, w @ Y
+        Xc, Yc = X - x0, Y - y0
+        G = np.hstack([(Yc[:, :, None] * Xc[:, None, :]).reshape(T, D * D), Xc, Yc,
+                       np.einsum("td,td->t", Xc, Xc)[:, None]])
+        return cls(G, x0, y0)
+
+
+def _m_step(mom: _Moments, wn: np.ndarray, scaling: bool, reflection: bool, axis: int | None) -> _Fit:
     """Weighted Procrustes (eq 2.2-2.12) with normalised weights ``wn``, the EM loop's lean form.
 
     The same maximiser as :func:`tpinfer.procrustes.similarity_fit` without its input and
-    degeneracy checks (the start of the loop went through them).
+    degeneracy checks (the start of the loop went through them). Because Σ wn = 1, eq 2.7's
+    ``Σ w ỹ x̃ᵀ`` is ``Σ w y xᵀ - μ_y μ_xᵀ`` (on the centred points of :class:`_Moments`), so the
+    whole step reads one weighted sum ``wn @ G``.
     """
-    mu_x, mu_y = wn @ X, wn @ Y
-    Xc = X - mu_x
-    M = ((Y - mu_y) * wn[:, None]).T @ Xc  # eq 2.7: Σ w ỹ x̃ᵀ
+    D = mom.x0.shape[0]
+    sums = wn @ mom.G
+    mu_x, mu_y = sums[D * D:D * D + D], sums[D * D + D:D * D + 2 * D]
+    M = sums[:D * D].reshape(D, D) - np.multiply.outer(mu_y, mu_x)  # eq 2.7: Σ w ỹ x̃ᵀ
     if axis is None:
         U, _, Vt = np.linalg.svd(M)
         A = U @ Vt
@@ -157,8 +182,9 @@ def _m_step(X: np.ndarray, Y: np.ndarray, wn: np.ndarray, scaling: bool, reflect
             A_m, trace_m = _planar(M, axis, True)
             if trace_m > trace:
                 A, trace = A_m @ mirror_matrix(3, axis), trace_m
-    scale = trace / float(wn @ np.einsum("td,td->t", Xc, Xc)) if scaling else 1.0  # eq 2.12
-    return _Fit(A, mu_y - scale * (A @ mu_x), float(scale), M)
+    # eq 2.12, with Σ w ||x̃||² = Σ w ||x - x̄||² - ||μ_x||² (x̃ = x - x̄ - μ_x)
+    scale = trace / (float(sums[D * D + 2 * D]) - float(mu_x @ mu_x)) if scaling else 1.0
+    return _Fit(A, (mu_y + mom.y0) - scale * (A @ (mu_x + mom.x0)), float(scale), M)
 
 
 def _singular_values(M: np.ndarray, axis: int | None) -> np.ndarray:
@@ -189,30 +215,33 @@ def reference_mean(names: Sequence[str], means: np.ndarray, precisions: np.ndarr
     return np.linalg.solve(P_sum, info[..., None])[..., 0]
 
 
-def _responsibilities(sq: np.ndarray, half_d_log_c: np.ndarray, c: np.ndarray, kappa: float, pi: float,
-                      log_u: float, D: int) -> tuple[float, np.ndarray]:
-    """E-step at squared residuals ``sq`` (T,): (L, responsibilities r_t) (module docstring).
+def _responsibilities(csq: np.ndarray, half_d_log_c: np.ndarray, kappa: float, pi: float, log_u: float,
+                      D: int) -> tuple[float, np.ndarray]:
+    """E-step at the weighted squared residuals ``csq = c_t ||e_t||²`` (T,): (L, responsibilities r_t).
 
-    ``half_d_log_c``: ``D/2 · log c_t``, computed once per match.
+    ``half_d_log_c``: ``D/2 · log c_t``, computed once per match (module docstring).
     """
     const = math.log(pi) - 0.5 * D * math.log(2.0 * math.pi * kappa)
-    log_in = (half_d_log_c + const) - (0.5 / kappa) * (c * sq)
+    log_in = csq * (-0.5 / kappa)
+    log_in += half_d_log_c
+    log_in += const
     tot = np.logaddexp(log_in, math.log1p(-pi) + log_u)
-    return float(tot.sum()), np.exp(log_in - tot)
+    r = np.exp(np.subtract(log_in, tot, out=log_in), out=log_in)
+    return float(tot.sum()), r
 
 
 def _sq_residuals(fit: _Fit, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
     """``||y_t - (s A x_t + b)||²`` (T,)."""
-    e = Y - (X @ (fit.scale * fit.A.T) + fit.b)
+    e = Y - fit.b
+    e -= X @ (fit.scale * fit.A.T)
     return np.einsum("td,td->t", e, e)
 
 
 def _moved(new: _Fit, old: _Fit, tol_m: float, tol_rad: float) -> bool:
     """Whether the frame moved by at least ``tol_m`` [m] or ``tol_rad`` [rad] (rotation or log scale)."""
-    db, dA = new.b - old.b, (new.A - old.A).ravel()
-    turn = math.sqrt(float(dA @ dA) / 2.0)  # ≈ the rotation angle for small turns
-    return bool(math.sqrt(float(db @ db)) >= tol_m or turn >= tol_rad
-                or abs(math.log(new.scale / old.scale)) >= tol_rad)
+    db = math.dist(new.b.tolist(), old.b.tolist())
+    turn = math.dist(new.A.ravel().tolist(), old.A.ravel().tolist()) / math.sqrt(2.0)  # ≈ the angle, small turns
+    return bool(db >= tol_m or turn >= tol_rad or abs(math.log(new.scale / old.scale)) >= tol_rad)
 
 
 def em_match(X: np.ndarray, Y: np.ndarray, w: np.ndarray, start: ProcrustesResult, *, scaling: bool,
@@ -238,27 +267,31 @@ def em_match(X: np.ndarray, Y: np.ndarray, w: np.ndarray, start: ProcrustesResul
     ptp = np.ptp(Y, axis=0)
     log_u = -float(np.sum(np.log(np.maximum(ptp, 1e-3 * ptp.max() + np.finfo(float).tiny))))
     fit, kappa, pi = _Fit(start.A, start.b, start.scale, np.zeros((D, D))), max(start.residual / D, floor), PI_START
-    loglik, r = _responsibilities(_sq_residuals(fit, X, Y), log_c, c, kappa, pi, log_u, D)
-    history, converged, it, wn, sq = [loglik], False, 0, w, None
+    mom = _Moments.of(X, Y, w)
+    csq = c * _sq_residuals(fit, X, Y)
+    loglik, r = _responsibilities(csq, log_c, kappa, pi, log_u, D)
+    history, converged, it, wn = [loglik], False, 0, w
     while it < max_iter:
         it += 1
         omega = r * c
         wn = omega * (1.0 / float(omega.sum()))
-        new = _m_step(X, Y, wn, scaling, reflection, axis)
-        sq = _sq_residuals(new, X, Y)
+        new = _m_step(mom, wn, scaling, reflection, axis)
+        csq = c * _sq_residuals(new, X, Y)
         r_sum = float(r.sum())
-        kappa = max(float(omega @ sq) / (D * r_sum), floor)
+        kappa = max(float(r @ csq) / (D * r_sum), floor)  # Σ r c ||e||² / (D Σ r)
         pi = min(max(r_sum / T, PI_BOUNDS[0]), PI_BOUNDS[1])
         moved = _moved(new, fit, tol_m, tol_rad)
         fit = new
-        loglik, r = _responsibilities(sq, log_c, c, kappa, pi, log_u, D)
+        loglik, r = _responsibilities(csq, log_c, kappa, pi, log_u, D)
         history.append(loglik)
         if not moved:
             converged = True
             break
     if it == 0:
         return start, EMTrace(0, False, tuple(history), pi, kappa, r)
-    res = ProcrustesResult(fit.A, fit.b, fit.scale, float(wn @ sq), _singular_values(fit.M, axis))
+    # the weighted residual Σ wn ||e||² = Σ r c ||e||² / Σ r c of the last M-step's weights
+    res = ProcrustesResult(fit.A, fit.b, fit.scale, float(omega @ (csq / c)) / float(omega.sum()),
+                           _singular_values(fit.M, axis))
     return res, EMTrace(it, converged, tuple(history), pi, kappa, r)
 
 
