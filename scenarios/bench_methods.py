@@ -115,8 +115,16 @@ def bench_tp_em(quick: bool = False) -> dict[str, float]:
                                              repeats=max(3, reps // 30))
             out[f"{key}_predict_ms"] = median_ms(lambda m=model: m.predict(test.human, known_frames=known),
                                                  repeats=reps)
-        em = TPInferenceEM(planar_axis="z", reg="auto").fit(train).predict(test.human, known_frames=known)
+        model_em = TPInferenceEM(planar_axis="z", reg="auto").fit(train)
+        em = model_em.predict(test.human, known_frames=known)
         out["tp_em_iterations"] = float(em.info["frames"]["object"]["em"]["iterations"])
+        # what an online episode calls: the first 70 % of the movement, phase estimated (tp-planar's partial path)
+        planar = TPInference(planar_axis="z", reg="auto").fit(train)
+        prefix = test.human[:140]
+        out["tp_partial_predict_ms"] = median_ms(
+            lambda: planar.predict(prefix, known_frames=known, phase="auto"), repeats=reps)
+        out["tp_em_partial_predict_ms"] = median_ms(
+            lambda: model_em.predict(prefix, known_frames=known, phase="auto"), repeats=reps)
     out["tp_em_over_planar_predict"] = out["tp_em_predict_ms"] / out["tp_planar_predict_ms"]
     return out
 

@@ -37,17 +37,17 @@ def test_observe_07_starts_the_robot_early_and_finishes_sooner_without_contact()
 
 
 def test_a_method_without_partial_observation_gives_a_clear_failure():
-    r = protocol.run_episode("cuppile", 1, 2, "tp", "test2", 0, observe=0.7)
+    r = protocol.run_episode("cuppile", 1, 2, "tp-gmm", "test2", 0, observe=0.7)
     assert not r.success and r.failure == "method cannot predict from a partial observation (observe=0.7)"
     assert r.observe == 0.7
 
 
 def test_bound_method_partial_convention():
     train, test = protocol.episode_split(protocol.resolve_task("cuppile"), 1, 2, "test2", 0)
-    tp = make_method("tp").fit(train)
-    assert not tp.supports_partial
+    gmm = make_method("tp-gmm").fit(train)
+    assert not gmm.supports_partial
     with pytest.raises(PartialObservationError):
-        tp.predict_partial(test, test.human[:50], observe=0.5)
+        gmm.predict_partial(test, test.human[:50], observe=0.5)
     pm = make_method("promp", seed=1).fit(train)
     prefix = online.human_prefix(test, 0.5 * test.duration, PARTIAL_RATE_HZ)
     pred = pm.predict_partial(test, prefix, observe=0.5)
@@ -108,3 +108,18 @@ def test_cli_parses_observe_and_replan():
     assert a.observe == 0.7 and a.replan_hz == 5.0
     e = build_parser().parse_args(["eval", "--observe", "0.5,0.7,1"])
     assert e.observe == [0.5, 0.7, 1.0]
+
+
+@pytest.mark.parametrize("method", ["tp-planar", "tp-em"])
+def test_tp_methods_predict_the_whole_robot_movement_from_a_partial_one(method):
+    task = protocol.resolve_task("drink")
+    train, test = protocol.episode_split(task, 1, 2, "test2", 0)
+    bound = make_method(method, task).fit(train)
+    assert bound.supports_partial
+    known = protocol.known_frames(task, test)
+    prefix = online.human_prefix(test, 0.7 * test.duration, PARTIAL_RATE_HZ)
+    pred = bound.predict_partial(test, prefix, known, observe=0.7)
+    assert pred.robot.shape == test.robot.shape and pred.info["human"].shape == test.human.shape
+    assert abs(pred.info["phase"] - 0.7) < 0.1 and pred.info["phase_estimated"]
+    idx = int(task.task_point(test))
+    assert np.linalg.norm(pred.robot[idx] - test.robot[idx]) < 0.02  # measured ~4 mm (scripts/partial_accuracy.py)

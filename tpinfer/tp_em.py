@@ -47,11 +47,13 @@ from dataclasses import dataclass
 import numpy as np
 from dtaidistance import dtw_ndim
 
+from tpinfer.demonstration import resample
 from tpinfer.errors import ParameterError
 from tpinfer.frames import Frame
+from tpinfer.phase import dtw_prefix_costs, dtw_prefix_costs_with_velocity
 from tpinfer.procrustes import ProcrustesResult, mirror_matrix, plane_singular_values
 from tpinfer.task_driven import THESIS_REG
-from tpinfer.tp_inference import TPInference
+from tpinfer.tp_inference import PartialObservation, TPInference
 
 #: The inlier probability π is kept in this range (0.5: at least half the points are the model's).
 PI_BOUNDS = (0.5, 0.999)
@@ -270,11 +272,14 @@ def em_match(X: np.ndarray, Y: np.ndarray, w: np.ndarray, start: ProcrustesResul
     mom = _Moments.of(X, Y, w)
     csq = c * _sq_residuals(fit, X, Y)
     loglik, r = _responsibilities(csq, log_c, kappa, pi, log_u, D)
-    history, converged, it, wn = [loglik], False, 0, w
+    history, converged, it, used = [loglik], False, 0, c
     while it < max_iter:
-        it += 1
         omega = r * c
-        wn = omega * (1.0 / float(omega.sum()))
+        total = float(omega.sum())
+        if not total > 0:  # every point an outlier (responsibilities underflowed): keep the last fit
+            break
+        it += 1
+        wn, used = omega * (1.0 / total), omega
         new = _m_step(mom, wn, scaling, reflection, axis)
         csq = c * _sq_residuals(new, X, Y)
         r_sum = float(r.sum())
@@ -290,7 +295,7 @@ def em_match(X: np.ndarray, Y: np.ndarray, w: np.ndarray, start: ProcrustesResul
     if it == 0:
         return start, EMTrace(0, False, tuple(history), pi, kappa, r)
     # the weighted residual Σ wn ||e||² = Σ r c ||e||² / Σ r c of the last M-step's weights
-    res = ProcrustesResult(fit.A, fit.b, fit.scale, float(omega @ (csq / c)) / float(omega.sum()),
+    res = ProcrustesResult(fit.A, fit.b, fit.scale, float(used @ (csq / c)) / float(used.sum()),
                            _singular_values(fit.M, axis))
     return res, EMTrace(it, converged, tuple(history), pi, kappa, r)
 
@@ -345,31 +350,61 @@ class TPInferenceEM(TPInference):
         super().fit(demos)
         return self
 
-    def match_targets(self, human: np.ndarray, known: dict[str, Frame]) -> tuple[np.ndarray, dict]:
-        """``human`` warped onto the model's steps by DTW against the human model's world mean."""
+    def match_targets(self, human: np.ndarray, known: dict[str, Frame],
+                      partial: PartialObservation | None = None) -> tuple[np.ndarray, dict]:
+        """``human`` warped onto the model's steps by DTW against the human model's world mean.
+
+        For a ``partial`` observation the warp is open-ended: the observed points are aligned
+        to the reference's first ``j* + 1`` steps, ``j*`` the end of the cheapest open-end
+        alignment (:mod:`tpinfer.phase`, positions and velocities when the sample period and
+        the training durations are known), which refines an estimated phase to ``j* / (T - 1)``;
+        a phase the caller gave fixes ``j*``.
+        """
         if self.align is None:
             return human, {}
         model = self.human_model_
+        if any(n in self.frame_issues_ for n in model.frame_names_ if n not in known):
+            return human, {}  # a frame cannot be inferred; the caller says why
         frames: dict[str, tuple[np.ndarray, np.ndarray]] = {n: (fr.A, fr.b) for n, fr in known.items()}
+        if partial is not None:
+            frames.update({n: (fr.A, fr.b) for n, fr in self.partial_frames(human, known)[0].items()})
         for f, name in enumerate(model.frame_names_):
-            if name in frames:
-                continue
-            if name in self.frame_issues_:
-                return human, {}  # it cannot be inferred; the caller says why
-            res, _ = super().match_frame(f, human)
-            frames[name] = (res.scale * res.A, res.b)
+            if name not in frames:
+                res, _ = super().match_frame(f, human)
+                frames[name] = (res.scale * res.A, res.b)
         reference = reference_mean(model.frame_names_, model.means_, model.precisions_, frames)
         window = max(1, int(round(self.align_window * self.steps_)))
+        info: dict = {}
+        if partial is not None:
+            m = human.shape[0]
+            if partial.estimated:
+                m = max(2, self._open_end(partial, reference) + 1)
+                info["phase"] = (m - 1) / (self.steps_ - 1)
+            human, reference = resample(partial.points, m), reference[:m]
         aligned, shift = dtw_align(human, reference, window)
-        return aligned, {"alignment": {"max_shift_steps": shift, "window_steps": window}}
+        info["alignment"] = {"max_shift_steps": shift, "window_steps": window}
+        return aligned, info
+
+    def _open_end(self, partial: PartialObservation, reference: np.ndarray) -> int:
+        """The reference step where the cheapest open-end alignment of the observed points ends."""
+        ref_dt = None if self.human_duration_ is None else self.human_duration_ / (self.steps_ - 1)
+        if partial.sample_dt is None or ref_dt is None:
+            costs = dtw_prefix_costs(partial.points, reference)
+        else:
+            costs = dtw_prefix_costs_with_velocity(partial.points, reference, partial.sample_dt, ref_dt)
+        return max(int(np.argmin(costs)), 1)
 
     def match_frame(self, f: int, target: np.ndarray) -> tuple[ProcrustesResult, dict]:
-        """The thesis' match of frame ``f`` to ``target``, refined by EM re-weighting (:func:`em_match`)."""
+        """The thesis' match of frame ``f`` to ``target`` (m, D), refined by EM re-weighting (:func:`em_match`)."""
         start, _ = super().match_frame(f, target)
         if self.em_max_iter == 0:
             return start, {}
         model = self.human_model_
-        res, trace = em_match(model.weighted_means_[f], target, model.step_weights_[f], start,
+        m = target.shape[0]
+        w = model.step_weights_[f]
+        if m < w.shape[0]:
+            w = w[:m] / float(w[:m].sum())  # the observed steps' eq 3.2 weights, renormalised
+        res, trace = em_match(model.weighted_means_[f][:m], target, w, start,
                               scaling=self.scaling_, reflection=self.reflection_, axis=self.axis_,
                               max_iter=int(self.em_max_iter), tol_m=float(self.em_tol_m),
                               tol_rad=float(self.em_tol_rad))

@@ -11,8 +11,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tpinfer._validate import fraction, observation, optional_mapping
-from tpinfer.demonstration import Demonstration, Prediction, as_demo_list, check_demonstrations, gripper_schedule
+from tpinfer._validate import as_trajectory, fraction, observation, optional_mapping, positive_number
+from tpinfer.demonstration import (
+    Demonstration,
+    Prediction,
+    as_demo_list,
+    check_demonstrations,
+    gripper_schedule,
+    resample,
+)
 from tpinfer.errors import (
     DegenerateInputError,
     InsufficientDataError,
@@ -21,14 +28,17 @@ from tpinfer.errors import (
     NotFittedError,
     ParameterError,
     ShapeError,
+    SingularFrameError,
     TPInferError,
     UnknownFrameError,
 )
 from tpinfer.frames import Frame
+from tpinfer.phase import dtw_prefix_costs, dtw_prefix_costs_with_velocity
 from tpinfer.procrustes import ProcrustesResult, frame_quality, planar_axis_index, similarity_fit
 from tpinfer.reg_rule import ProcrustesOptions, RegChoice, choose_reg
 from tpinfer.retrieval import retrieve_arrays
 from tpinfer.task_driven import THESIS_REG, TaskDrivenModel
+from tpinfer.tp_partial import PartialTrace, infer_partial_frames, mean_frame
 
 #: The value of ``reg`` / ``reg_weights`` / ``reg_product`` (λ) and of ``scaling`` / ``reflection``
 #: that chooses the setting from the training set.
@@ -53,6 +63,29 @@ class SimilarityChoice:
     scores: np.ndarray
     mean: np.ndarray
     se: np.ndarray
+
+
+@dataclass(frozen=True)
+class PartialObservation:
+    """The first part of a human movement given to ``predict(..., phase=...)`` (thesis §7.1).
+
+    Attributes:
+        points: (n, D) the movement as observed, n >= 2, in [m].
+        sample_dt: the period of ``points`` in [s], or None (unknown).
+        phase: the fraction of the whole movement ``points`` cover, in (0, 1]: given by the
+            caller or estimated (:meth:`TPInference.estimate_phase`).
+        estimated: whether ``phase`` was estimated.
+    """
+
+    points: np.ndarray
+    sample_dt: float | None
+    phase: float
+    estimated: bool
+
+
+def prefix_steps(phase: float, steps: int) -> int:
+    """How many of the model's ``steps`` steps a movement observed up to ``phase`` covers (at least 2)."""
+    return max(2, min(steps, int(round(phase * (steps - 1))) + 1))
 
 
 def one_se_choice(scores: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
@@ -190,10 +223,28 @@ class TPInference:
     planar axis index or None) and ``frame_issues_`` (frames the training data do not
     let the configured Procrustes infer, with the reason).
 
+    **Partial observation** (thesis §7.1; ``supports_partial``): ``predict(prefix,
+    known_frames, phase=..., sample_dt=...)`` takes the first part (n, D) of a movement.
+    ``phase`` is the fraction of the whole movement it covers, or ``"auto"``: estimated by
+    open-end DTW against the training demonstrations' mean human movement (positions, and
+    velocities when ``sample_dt`` and the training durations are known; as the interaction
+    ProMP, :func:`tpinfer.phase.dtw_prefix_costs_with_velocity`). The prefix is resampled onto
+    the model's first ``m = phase · (T - 1) + 1`` steps and the unknown frames are those that
+    make these steps most likely under the human model's product of Gaussians
+    (:func:`tpinfer.tp_partial.infer_partial_frames`: a global yaw search with planar frames,
+    a re-linearised least squares otherwise), not the thesis' match of each frame's own local
+    means, which needs the end of the movement; the retrieval (eq 3.3-3.6) then gives the
+    *whole* robot movement (T steps), and ``info["human"]`` the whole human movement the
+    model expects under the inferred frames. How far a task's frames are determined by the
+    first part of the movement is the task's (``info["partial"]["observed_weight"]``).
+
     Extension points (:class:`tpinfer.tp_em.TPInferenceEM` overrides them):
     :meth:`match_targets` (the world points matched at each model step) and
     :meth:`match_frame` (one frame's match).
     """
+
+    #: It predicts from the first part of a human movement (``predict(..., phase=...)``).
+    supports_partial = True
 
     def __init__(
         self,
@@ -329,6 +380,11 @@ class TPInference:
         self.robot_model_ = robot
         self.gripper_ = gripper_schedule(demos, threshold=float(self.gripper_threshold))
         self.steps_, self.dim_ = human.steps_, human.dim_
+        # partial observation: the phase reference and the start of the frame inference
+        self.human_mean_ = np.mean([d.human for d in demos], axis=0)
+        self.mean_frames_ = {n: mean_frame([d.frames[n] for d in demos], self.axis_) for n in human.frame_names_}
+        durs = [d.duration for d in demos]
+        self.human_duration_ = None if any(v is None for v in durs) else float(np.mean(durs))
         self.reg_weights_, self.reg_product_ = float(reg_w), float(reg_p)
         self.reg_ = self.reg_weights_ if self.reg_weights_ == self.reg_product_ else None
         self.scaling_, self.reflection_ = bool(scaling), bool(reflection)
@@ -382,25 +438,34 @@ class TPInference:
             out[str(name)] = fr
         return out
 
-    def match_targets(self, human: np.ndarray, known: dict[str, Frame]) -> tuple[np.ndarray, dict]:
-        """The world points matched to the model's T steps, and extra info (here ``human`` itself, {})."""
+    def match_targets(self, human: np.ndarray, known: dict[str, Frame],
+                      partial: PartialObservation | None = None) -> tuple[np.ndarray, dict]:
+        """The world points matched to the model's first m steps, and extra info.
+
+        Here ``human`` itself, {}: (T, D) for a full observation; for a ``partial`` one the
+        prefix already resampled onto the first :func:`prefix_steps` steps.
+        """
         return human, {}
 
     def match_frame(self, f: int, target: np.ndarray) -> tuple[ProcrustesResult, dict]:
-        """Human-model frame ``f`` matched to ``target`` (T, D) by weighted Procrustes (§3.3, eq 2.2-2.12).
+        """Human-model frame ``f`` matched to ``target`` (m, D) by weighted Procrustes (§3.3, eq 2.2-2.12).
 
-        The model's eq 3.2 weighted local means are the source, its step weights the weights.
-        Returns the fit and extra info (here {}).
+        The model's eq 3.2 weighted local means of the first m steps (m = T for a full
+        observation) are the source, their step weights the weights. Returns the fit and
+        extra info (here {}).
         """
         model = self.human_model_
-        res = similarity_fit(model.weighted_means_[f], target, model.step_weights_[f],
+        m = target.shape[0]
+        res = similarity_fit(model.weighted_means_[f][:m], target, model.step_weights_[f][:m],
                              scaling=self.scaling_, reflection=self.reflection_, axis=self.axis_)
         return res, {}
 
-    def _infer(self, h: np.ndarray, known: dict[str, Frame]) -> tuple[dict[str, Frame], dict[str, float],
-                                                                      dict[str, dict], dict]:
+    def _infer(self, h: np.ndarray, known: dict[str, Frame], partial: PartialObservation | None = None
+               ) -> tuple[dict[str, Frame], dict[str, float], dict[str, dict], dict]:
         """(frames, residuals, frame quality, extra info) of ``h``."""
-        targets, info = self.match_targets(h, known)
+        targets, info = self.match_targets(h, known, partial)
+        if partial is not None:
+            return self._infer_partial(targets, known, info)
         frames: dict[str, Frame] = {}
         residuals: dict[str, float] = {}
         quality: dict[str, dict] = {}
@@ -425,6 +490,48 @@ class TPInference:
                 info.setdefault("frames", {})[name] = more
         return frames, residuals, quality, info
 
+    def partial_frames(self, target: np.ndarray, known: dict[str, Frame]
+                       ) -> tuple[dict[str, Frame], dict[str, ProcrustesResult], PartialTrace]:
+        """The human model's frames from ``target`` (m, D), the first m steps of a movement
+        (:func:`tpinfer.tp_partial.infer_partial_frames`, from the training mean frames and from
+        the thesis' match of those steps; the result of lower cost)."""
+        model = self.human_model_
+        unknown = [n for n in model.frame_names_ if n not in known]
+        for name in unknown:
+            if name in self.frame_issues_:
+                raise NotARotationError(f"TPInference: cannot infer frame {name!r}: {self.frame_issues_[name]}; "
+                                        f"or give it in known_frames")
+        starts = [{n: known.get(n, self.mean_frames_[n]) for n in model.frame_names_}]
+        global_yaw = self.axis_ is not None and not self.scaling_ and not self.reflection_
+        try:  # the thesis' match of the observed steps, the second start (not needed by the global yaw search)
+            if global_yaw:
+                raise DegenerateInputError("one start")
+            matched = {n: TPInference.match_frame(self, f, target)[0] for f, n in enumerate(model.frame_names_)
+                       if n in unknown}
+            starts.append({**starts[0], **{n: Frame(r.scale * r.A, r.b) for n, r in matched.items()}})
+        except (DegenerateInputError, NonFiniteError, SingularFrameError):
+            pass
+        best = None
+        for start in starts:
+            try:
+                out = infer_partial_frames(model.frame_names_, model.means_, model.precisions_, target, start,
+                                           unknown, scaling=self.scaling_, reflection=self.reflection_,
+                                           axis=self.axis_)
+            except (DegenerateInputError, NonFiniteError, SingularFrameError) as exc:
+                raise type(exc)(f"TPInference: inferring frames from a partial movement: {exc}") from None
+            if best is None or out[2].cost < best[2].cost:
+                best = out
+        return best
+
+    def _infer_partial(self, target: np.ndarray, known: dict[str, Frame], info: dict
+                       ) -> tuple[dict[str, Frame], dict[str, float], dict[str, dict], dict]:
+        frames, fits, trace = self.partial_frames(target, known)
+        mirror = self.reflection_ or self.reflection == AUTO
+        residuals = {n: res.residual for n, res in fits.items()}
+        quality = {n: frame_quality(res, reflection=mirror) for n, res in fits.items()}
+        info["partial"] = trace.as_info()
+        return frames, residuals, quality, info
+
     def infer_frames(self, human, known_frames: Mapping[str, Frame] | None = None) -> dict[str, Frame]:
         """The human model's frames for a new human movement (§3.3).
 
@@ -438,9 +545,18 @@ class TPInference:
         h = self._check_human(human)
         return self._infer(h, self._check_known(known_frames))[0]
 
-    def predict(self, human, known_frames: Mapping[str, Frame] | None = None) -> Prediction:
+    def predict(self, human, known_frames: Mapping[str, Frame] | None = None, *,
+                phase: float | str | None = None, sample_dt: float | None = None) -> Prediction:
         """Infer the frames of ``human`` and retrieve the robot's movement (§3.3-3.4).
 
+        Args:
+            human: (T, D) the whole new human movement on the training's T steps, in [m]; with
+                ``phase`` given, (n, D) its first part (n >= 2 samples, any rate).
+            known_frames: frames that are known and not inferred.
+            phase: None for a whole movement; the fraction in (0, 1] of the movement the
+                first part covers, or ``"auto"`` to estimate it (:meth:`estimate_phase`).
+            sample_dt: the period of a partial movement's samples in [s] (the phase estimate
+                then compares velocities too).
         Returns:
             :class:`Prediction` with ``robot`` (T, D), ``robot_cov`` (T, D, D),
             ``frames`` (every frame used: the human model's, inferred or given,
@@ -448,12 +564,19 @@ class TPInference:
             (``{frame: {"sv_ratio", "residual_m", "ambiguous"}}`` of every inferred frame,
             :func:`tpinfer.procrustes.frame_quality`) and ``info``:
             ``{"residuals": {frame: weighted MSE [m²]}, "inferred": (names...)}`` and
-            what :meth:`match_targets` / :meth:`match_frame` add.
+            what :meth:`match_targets` / :meth:`match_frame` add; for a partial movement
+            also ``"phase"`` (used), ``"phase_estimated"``, ``"n_observed"``, ``"matched_steps"``
+            and ``"human"`` (T, D), the whole human movement retrieved under the frames.
         """
         self._require_fitted()
-        h = self._check_human(human)
         known = self._check_known(known_frames)
-        frames, residuals, quality, extra = self._infer(h, known)
+        partial = None
+        if phase is None:
+            h = self._check_human(human)
+        else:
+            partial = self._observe_partial(human, phase, sample_dt)
+            h = resample(partial.points, prefix_steps(partial.phase, self.steps_))
+        frames, residuals, quality, extra = self._infer(h, known, partial)
         for name in self.robot_model_.frame_names_:
             if name in frames:
                 continue
@@ -465,14 +588,46 @@ class TPInference:
                 )
             frames[name] = known[name]
         mean, cov = retrieve(self.robot_model_, frames)
-        return Prediction(
-            robot=mean,
-            robot_cov=cov,
-            frames=frames,
-            gripper=self.gripper_.copy(),
-            info={"residuals": residuals, "inferred": tuple(residuals), **extra},
-            frame_quality=quality,
-        )
+        info = {"residuals": residuals, "inferred": tuple(residuals), **extra}
+        if partial is not None:
+            info.setdefault("phase", partial.phase)
+            info.setdefault("matched_steps", h.shape[0])
+            info.update(phase_estimated=partial.estimated, n_observed=int(partial.points.shape[0]),
+                        human=retrieve(self.human_model_, frames)[0])
+        return Prediction(robot=mean, robot_cov=cov, frames=frames, gripper=self.gripper_.copy(), info=info,
+                          frame_quality=quality)
+
+    def _observe_partial(self, human, phase, sample_dt) -> PartialObservation:
+        """The checked first part of a movement and its phase (given or estimated)."""
+        y = as_trajectory(human, "TPInference: human (partial)", dims=(self.dim_,), min_steps=2)
+        dt = None if sample_dt is None else positive_number(sample_dt, "sample_dt", "TPInference.predict")
+        if isinstance(phase, str):
+            if phase != AUTO:
+                raise ParameterError(f"TPInference.predict: phase must be None, 'auto' or a number in (0, 1], "
+                                     f"got {phase!r}")
+            return PartialObservation(y, dt, self.estimate_phase(y, sample_dt=dt), True)
+        frac = positive_number(phase, "phase", "TPInference.predict")
+        if frac > 1.0:
+            raise ParameterError(f"TPInference.predict: phase must lie in (0, 1], got {phase!r}")
+        return PartialObservation(y, dt, frac, False)
+
+    def estimate_phase(self, human_partial, *, sample_dt: float | None = None) -> float:
+        """Fraction of the movement covered by ``human_partial`` (n, D), by open-end DTW (§4.2.2).
+
+        The reference is the training demonstrations' mean human movement (``human_mean_``);
+        with ``sample_dt`` [s] and known training durations the DTW compares positions and
+        velocities (:func:`tpinfer.phase.dtw_prefix_costs_with_velocity`, the reference's
+        period ``human_duration_ / (T - 1)``).
+        """
+        self._require_fitted()
+        y = as_trajectory(human_partial, "TPInference.estimate_phase: human", dims=(self.dim_,), min_steps=2)
+        ref_dt = None if self.human_duration_ is None else self.human_duration_ / (self.steps_ - 1)
+        if sample_dt is None or ref_dt is None:
+            costs = dtw_prefix_costs(y, self.human_mean_)
+        else:
+            dt = positive_number(sample_dt, "sample_dt", "TPInference.estimate_phase")
+            costs = dtw_prefix_costs_with_velocity(y, self.human_mean_, dt, ref_dt)
+        return max(int(np.argmin(costs)), 1) / (self.steps_ - 1)
 
 
-__all__ = ["AUTO", "SimilarityChoice", "TPInference", "one_se_choice", "retrieve"]
+__all__ = ["AUTO", "PartialObservation", "SimilarityChoice", "TPInference", "one_se_choice", "prefix_steps", "retrieve"]

@@ -1,0 +1,71 @@
+"""Frame inference from the first part of a movement (tpinfer.tp_partial, TPInference.predict(..., phase=...))."""
+
+import numpy as np
+import pytest
+from test_tp_em import demo, known
+
+from tpinfer import Frame, NonFiniteError, ParameterError, ShapeError, TPInference, TPInferenceEM, retrieve
+from tpinfer.tp_partial import infer_partial_frames, mean_frame
+
+
+def fitted(cls=TPInference, seed=0, **kw):
+    rng = np.random.default_rng(seed)
+    train = [demo(rng) for _ in range(8)]
+    return cls(reg=1e-4, planar_axis="z", **kw).fit(train), rng
+
+
+@pytest.mark.parametrize("frac", [0.4, 0.7, 1.0])
+def test_recovers_the_frame_that_generated_the_model_mean(frac):
+    """y = the model's own product mean under a frame: that frame is a fixed point and the maximum-likelihood one."""
+    model, rng = fitted()
+    true = {"human": Frame.from_yaw(0.2, [0.1, -0.1, 0.0]), "object": Frame.from_yaw(1.1, [0.3, 0.2, 0.05])}
+    mean, _ = retrieve(model.human_model_, true)
+    m = int(round(frac * (model.steps_ - 1))) + 1
+    hm = model.human_model_
+    near = {"human": true["human"], "object": Frame.from_yaw(1.3, [0.35, 0.15, 0.0])}
+    frames, _, trace = infer_partial_frames(hm.frame_names_, hm.means_, hm.precisions_, mean[:m], near, ["object"],
+                                            scaling=False, reflection=False, axis=2, max_iter=500, tol_m=1e-9,
+                                            tol_rad=1e-9)
+    assert trace.converged and trace.cost < 1e-6, trace
+    assert np.linalg.norm(frames["object"].b - true["object"].b) < 1e-4
+    assert np.abs(frames["object"].A - true["object"].A).max() < 1e-4
+    # from the estimator's own starts (training mean frame, thesis match) and tolerances
+    frames, _, trace = model.partial_frames(mean[:m], {"human": true["human"]})
+    assert np.linalg.norm(frames["object"].b - true["object"].b) < 2e-3, trace
+
+
+@pytest.mark.parametrize("cls", [TPInference, TPInferenceEM])
+def test_partial_prediction_returns_the_whole_movement_and_its_phase(cls):
+    model, rng = fitted(cls)
+    test = demo(rng)
+    prefix = test.human[:120]
+    pred = model.predict(prefix, known(test), phase="auto")
+    assert pred.robot.shape == (model.steps_, 3) and pred.info["human"].shape == (model.steps_, 3)
+    assert abs(pred.info["phase"] - 119 / 199) < 0.15 and pred.info["phase_estimated"]
+    assert pred.info["n_observed"] == 120 and "object" in pred.frame_quality
+    given = model.predict(prefix, known(test), phase=119 / 199)
+    assert not given.info["phase_estimated"] and given.info["matched_steps"] == 120
+
+
+def test_partial_prediction_input_errors_are_typed():
+    model, rng = fitted()
+    test = demo(rng)
+    with pytest.raises(ParameterError, match="phase"):
+        model.predict(test.human[:50], known(test), phase="soon")
+    with pytest.raises(ParameterError, match=r"\(0, 1\]"):
+        model.predict(test.human[:50], known(test), phase=1.5)
+    with pytest.raises(ShapeError, match="at least 2"):
+        model.predict(test.human[:1], known(test), phase=0.5)
+    bad = test.human[:50].copy()
+    bad[3, 1] = np.nan
+    with pytest.raises(NonFiniteError):
+        model.predict(bad, known(test), phase="auto")
+    with pytest.raises(ParameterError, match="sample_dt"):
+        model.predict(test.human[:50], known(test), phase="auto", sample_dt=-1.0)
+
+
+def test_mean_frame_of_planar_rotations():
+    frames = [Frame.from_yaw(a, [a, 0.0, 1.0]) for a in (-0.2, 0.1, 0.4)]
+    mf = mean_frame(frames, axis=2)
+    assert np.allclose(mf.A, Frame.from_yaw(0.1, [0, 0, 0]).A, atol=1e-3) and np.allclose(mf.b, [0.1, 0.0, 1.0])
+    assert mf.is_rotation()

@@ -1,0 +1,305 @@
+"""Task frames from the first part of a human movement, by the likelihood of the product of Gaussians (§7.1).
+
+The thesis' frame inference (§3.3) matches each frame's *own* local means to
+the observed points with the eq 3.2 weights. That is sound for a whole
+movement, whose end (where an object frame's demonstrations agree) is seen.
+Early in a movement an object frame's local means are averages of points the
+demonstrations do not agree on; matching them to the observation alone gives
+any answer. What the model does say about the first part of a movement is
+the product of Gaussians (eq 3.3-3.6): at step t the hand is expected at
+``μ_t = P_t⁻¹ Σ_g P_g μ_g`` (``P_g`` the world precisions of frame g's Gaussian,
+``μ_g = A_g m_g + b_g``, ``P_t = Σ_g P_g``), and an unknown frame f moves that
+mean only where its precision is not negligible.
+
+**Maximum likelihood, re-linearised.** With the world precisions held at the
+current frames, ``μ_t = k_t + K_t (A_f m_t + b_f)`` with ``K_t = P_t⁻¹ P_f`` and
+``k_t = P_t⁻¹ Σ_{g≠f} P_g μ_g``, which is linear in the entries of ``(A_f, b_f)``:
+``A_f m_t + b_f = B_t q + c_t`` (planar: ``q = (cos θ, sin θ, b)``; 3-D: ``q = (vec A, b)``).
+The step's Gaussian term ``(y_t - μ_t)ᵀ P_t (y_t - μ_t)`` summed over the observed
+steps is then a linear least-squares problem in q with the matrix weights
+``W_t = K_tᵀ P_t K_t = P_f P_t⁻¹ P_f``: a step where frame f's precision is small
+next to the others' weighs almost nothing, a step it dominates weighs ``≈ P_f``.
+The solution is projected back to a rotation (the angle of ``(cos θ, sin θ)``,
+or the nearest rotation of ``A`` by SVD, as eq 2.3; with ``scaling`` its norm or
+mean singular value is the scale), the origin re-solved for that rotation, the
+precisions recomputed (they turn with ``A_f``), and the step repeated for every
+unknown frame in turn until no frame moves more than ``tol_m`` / ``tol_rad``
+(bounded by ``max_iter``). The objective is not convex in the angle, so
+:meth:`tpinfer.TPInference.partial_frames` runs it from two starts (the training
+demonstrations' mean frame and the thesis' match of the observed steps) and keeps
+the one of lower ``cost``.
+
+On a whole movement this is the likelihood the thesis approximates; the
+package keeps the thesis' form there (bit for bit) and uses this one only for
+a partial observation (:meth:`tpinfer.TPInference.predict` with ``phase``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from tpinfer.frames import Frame
+from tpinfer.procrustes import ProcrustesResult
+
+
+@dataclass(frozen=True)
+class PartialTrace:
+    """How the partial-observation frame inference went.
+
+    Attributes:
+        iterations: sweeps over the unknown frames.
+        converged: no frame moved more than the tolerances in the last sweep.
+        observed_weight: ``{frame: tr Σ_t W_t / tr Σ_t P_f,t}`` of the last sweep: the share of
+            the frame's own precision over the observed steps that reaches the observation
+            (1: the frame dominates every observed step; near 0: the observed steps are
+            explained by the other frames and say little about this one).
+        cost: ``Σ_t (y_t - μ_t)ᵀ P_t (y_t - μ_t)`` at the result (the negative log-likelihood
+            up to terms a rotation does not change), which compares starts.
+    """
+
+    iterations: int
+    converged: bool
+    observed_weight: dict[str, float]
+    cost: float = float("nan")
+
+    def as_info(self) -> dict:
+        """A plain summary for ``Prediction.info``."""
+        return {"iterations": self.iterations, "converged": self.converged,
+                "observed_weight": dict(self.observed_weight), "cost": self.cost}
+
+
+def _world(A: np.ndarray, b: np.ndarray, mean: np.ndarray, prec: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World precision ``A⁻ᵀ P A⁻¹`` (m, D, D) and information ``P_w (A m + b)`` (m, D) of one frame (eq 3.3-3.4)."""
+    a_inv = np.linalg.inv(A)
+    P = a_inv.T @ prec @ a_inv
+    return P, np.einsum("tij,tj->ti", P, mean @ A.T + b)
+
+
+def _moved(new: Frame, old: Frame, tol_m: float, tol_rad: float) -> bool:
+    db = math.dist(new.b.tolist(), old.b.tolist())
+    turn = math.dist(new.A.ravel().tolist(), old.A.ravel().tolist()) / math.sqrt(2.0)
+    return db >= tol_m or turn >= tol_rad
+
+
+def _design(mean: np.ndarray, axis: int | None) -> tuple[np.ndarray, np.ndarray]:
+    """``B`` (m, D, Q) and ``c`` (m, D) with ``A m_t + b = B_t q + c_t`` (module docstring)."""
+    m, D = mean.shape
+    if axis is None and D == 3:  # q = (vec A row-major, b)
+        B = np.zeros((m, 3, 12))
+        for r in range(3):
+            B[:, r, 3 * r:3 * r + 3] = mean
+            B[:, r, 9 + r] = 1.0
+        return B, np.zeros((m, 3))
+    i, j = (0, 1) if axis is None else [k for k in range(3) if k != axis]
+    B = np.zeros((m, D, 2 + D))
+    c = np.zeros((m, D))
+    B[:, i, 0], B[:, i, 1] = mean[:, i], -mean[:, j]
+    B[:, j, 0], B[:, j, 1] = mean[:, j], mean[:, i]
+    B[:, :, 2:] = np.eye(D)
+    if axis is not None:
+        c[:, axis] = mean[:, axis]
+    return B, c
+
+
+def _rotation(q: np.ndarray, D: int, axis: int | None, scaling: bool, reflection: bool) -> tuple[np.ndarray, float]:
+    """The rotation (and scale) nearest the least-squares solution ``q``."""
+    if axis is None and D == 3:
+        U, S, Vt = np.linalg.svd(q[:9].reshape(3, 3))
+        if not reflection and np.linalg.det(U @ Vt) < 0:
+            U[:, -1] *= -1.0  # eq 2.3
+            S = S.copy()
+            S[-1] *= -1.0
+        return U @ Vt, float(np.mean(S)) if scaling else 1.0
+    i, j = (0, 1) if axis is None else [k for k in range(3) if k != axis]
+    h = math.hypot(q[0], q[1])
+    cth, sth = (q[0] / h, q[1] / h) if h > 0 else (1.0, 0.0)
+    A = np.eye(D)
+    A[i, i] = A[j, j] = cth
+    A[j, i], A[i, j] = sth, -sth
+    return A, (h if scaling and h > 0 else 1.0)
+
+
+def _update(y: np.ndarray, mean: np.ndarray, P_t: np.ndarray, P_f: np.ndarray, k: np.ndarray, axis: int | None,
+            scaling: bool, reflection: bool) -> tuple[ProcrustesResult, float]:
+    """One re-linearised step for one frame: its fit and the weight share of the observed steps."""
+    D = y.shape[1]
+    K = np.linalg.solve(P_t, P_f)  # K_t = P_t⁻¹ P_f
+    W = P_f @ K  # W_t = P_f P_t⁻¹ P_f
+    B, c = _design(mean, axis)
+    Py = np.einsum("tij,tj->ti", P_f, y - k)  # Σ (K_t B_t)ᵀ P_t (y_t - k_t - K_t c_t) = Σ B_tᵀ (P_f (y - k) - W c)
+    G = np.einsum("tai,taj->ij", B, W @ B)
+    q = np.linalg.lstsq(G, np.einsum("tai,ta->i", B, Py - np.einsum("tij,tj->ti", W, c)), rcond=None)[0]
+    A, scale = _rotation(q, D, axis, scaling, reflection)
+    W_sum = W.sum(axis=0)
+    b = np.linalg.solve(W_sum, (Py - np.einsum("tij,tj->ti", W, mean @ (scale * A).T)).sum(axis=0))
+    e = y - k - np.einsum("tij,tj->ti", K, mean @ (scale * A).T + b)
+    resid = float(np.mean(np.einsum("td,td->t", e, e)))
+    rot = G[:2, :2] if G.shape[0] != 12 else G[:9, :9]
+    sv = np.sqrt(np.maximum(np.linalg.eigvalsh(rot)[::-1], 0.0))
+    share = float(np.trace(W_sum) / np.trace(P_f.sum(axis=0)))
+    return ProcrustesResult(A, b, float(scale), resid, sv), share
+
+
+#: Yaw grids of the planar search (angles, half-width [rad]): 24 over the circle, then two finer grids
+#: around the best, each closed by the vertex of the parabola through the best and its neighbours.
+YAW_LEVELS = ((24, math.pi), (7, math.pi / 24), (7, math.pi / 144))
+#: The coarse grid reads about this many of the observed steps.
+COARSE_STEPS = 35
+
+
+def _yaw_costs(thetas: np.ndarray, y: np.ndarray, mean: np.ndarray, prec: np.ndarray, P_o: np.ndarray,
+               h_o: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
+    """Mahalanobis cost ``min_b Σ_t (y_t - μ_t)ᵀ P_t (y_t - μ_t)`` and the minimising origin, per yaw.
+
+    For a rotation ``R`` (about ``axis``) of the unknown frame, ``P_f = R P Rᵀ``, ``P_t = P_o + P_f``,
+    ``g_t = P_t y_t - h_o - P_f R m_t``; the cost is ``Σ (g - P_f b)ᵀ P_t⁻¹ (g - P_f b)``, least at
+    ``b = (Σ W)⁻¹ Σ P_f P_t⁻¹ g`` with ``W = P_f P_t⁻¹ P_f``. Vectorised over the K angles.
+    Returns costs (K,) and origins (K, D).
+    """
+    i, j = [k for k in range(3) if k != axis]
+    K = thetas.shape[0]
+    R = np.tile(np.eye(3), (K, 1, 1))
+    R[:, i, i] = R[:, j, j] = np.cos(thetas)
+    R[:, j, i] = np.sin(thetas)
+    R[:, i, j] = -R[:, j, i]
+    P_f = R[:, None] @ prec[None] @ np.swapaxes(R, 1, 2)[:, None]  # (K, m, D, D)
+    P_t = P_f + P_o[None]
+    Rm = np.einsum("kij,tj->kti", R, mean)
+    g = np.einsum("ktij,tj->kti", P_t, y) - h_o[None] - np.einsum("ktij,ktj->kti", P_f, Rm)
+    S = np.linalg.inv(P_t)
+    FS = P_f @ S  # P_f P_t⁻¹
+    W = (FS @ P_f).sum(axis=1)
+    v = np.einsum("ktij,ktj->ki", FS, g)
+    b = np.linalg.solve(W, v[..., None])[..., 0]
+    cost = np.einsum("kti,ktij,ktj->k", g, S, g) - np.einsum("ki,ki->k", b, v)
+    return cost, b
+
+
+def _yaw_search(y: np.ndarray, mean: np.ndarray, prec: np.ndarray, P_o: np.ndarray, h_o: np.ndarray,
+                axis: int, theta0: float) -> tuple[float, np.ndarray, float]:
+    """The global minimum over yaw of :func:`_yaw_costs` by nested grids (:data:`YAW_LEVELS`)."""
+    best = theta0
+    cost = b = None
+    stride = max(1, y.shape[0] // COARSE_STEPS)
+    for n, half in YAW_LEVELS:
+        thetas = best + np.linspace(-half, half, n, endpoint=half < math.pi)
+        if half >= math.pi:  # the coarse grid on every stride-th step only: where the basin is
+            costs, origins = _yaw_costs(thetas, y[::stride], mean[::stride], prec[::stride], P_o[::stride],
+                                        h_o[::stride], axis)
+            best = float(thetas[int(np.argmin(costs))])
+            continue
+        costs, origins = _yaw_costs(thetas, y, mean, prec, P_o, h_o, axis)
+        k = int(np.argmin(costs))
+        best, cost, b = float(thetas[k]), float(costs[k]), origins[k]
+        if 0 < k < n - 1 and half < math.pi:  # the vertex of the parabola through the best and its neighbours
+            c0, c1, c2 = (float(v) for v in costs[k - 1:k + 2])
+            h, curv = float(thetas[1] - thetas[0]), c0 - 2.0 * c1 + c2
+            if curv > 0:
+                vertex = np.array([best + 0.5 * h * (c0 - c2) / curv])
+                vc, vb = _yaw_costs(vertex, y, mean, prec, P_o, h_o, axis)
+                if float(vc[0]) < cost:
+                    best, cost, b = float(vertex[0]), float(vc[0]), vb[0]
+    return best, b, cost
+
+
+def _planar_update(y: np.ndarray, mean: np.ndarray, prec: np.ndarray, world: list, f: int, axis: int,
+                   current: Frame) -> tuple[ProcrustesResult, float]:
+    """Frame f's yaw and origin by the global search of :func:`_yaw_search`, the others held."""
+    P_o = sum(P for g, (P, _) in enumerate(world) if g != f)
+    h_o = sum(h for g, (_, h) in enumerate(world) if g != f)
+    i, j = [k for k in range(3) if k != axis]
+    theta0 = math.atan2(current.A[j, i], current.A[i, i])
+    theta, b, cost = _yaw_search(y, mean, prec, P_o, h_o, axis, theta0)
+    A = np.eye(3)
+    A[i, i] = A[j, j] = math.cos(theta)
+    A[j, i], A[i, j] = math.sin(theta), -math.sin(theta)
+    P_f = A @ prec @ A.T
+    W = P_f @ np.linalg.solve(P_o + P_f, P_f)
+    rot = W[:, [i, j]][:, :, [i, j]].sum(axis=0)
+    sv = np.sqrt(np.maximum(np.linalg.eigvalsh(rot)[::-1], 0.0))
+    share = float(np.trace(W.sum(axis=0)) / np.trace(P_f.sum(axis=0)))
+    return ProcrustesResult(A, b, 1.0, max(cost, 0.0) / y.shape[0], sv), share
+
+
+def infer_partial_frames(names: Sequence[str], means: np.ndarray, precisions: np.ndarray, y: np.ndarray,
+                         frames: Mapping[str, Frame], unknown: Sequence[str], *, scaling: bool,
+                         reflection: bool, axis: int | None, max_iter: int = 10, tol_m: float = 5e-4,
+                         tol_rad: float = 1e-3) -> tuple[dict[str, Frame], dict[str, ProcrustesResult],
+                                                         PartialTrace]:
+    """The ``unknown`` frames that make the observed first steps most likely (module docstring).
+
+    Args:
+        names: the model's F frame names; means (F, T, D), precisions (F, T, D, D) local
+            (a fitted :class:`tpinfer.TaskDrivenModel`'s ``means_`` / ``precisions_``).
+        y: (m, D) the observed movement on the model's first m steps (m <= T), in [m].
+        frames: a frame for every name: the known ones and the start of the unknown ones.
+        unknown: the names to infer.
+        scaling, reflection, axis: the Procrustes setting (:func:`tpinfer.procrustes.similarity_fit`).
+        max_iter: the most sweeps; tol_m [m], tol_rad [rad]: a frame moving less counts as still.
+    Returns:
+        (every frame, ``{unknown name: its last fit}`` (residual: mean squared distance of the
+        observed points to the product mean [m²]; singular values: of the rotation block of
+        the normal matrix, how well the observed steps determine the turn), :class:`PartialTrace`).
+    """
+    m = y.shape[0]
+    cur = dict(frames)
+    idx = {n: i for i, n in enumerate(names)}
+    mean, prec = means[:, :m], precisions[:, :m]
+    world = [_world(cur[n].A, cur[n].b, mean[i], prec[i]) for i, n in enumerate(names)]
+    fits: dict[str, ProcrustesResult] = {}
+    share: dict[str, float] = {}
+    it, converged = 0, False
+    while it < max_iter and unknown:
+        it += 1
+        moved = False
+        for name in unknown:
+            f = idx[name]
+            P_t = sum(P for P, _ in world)
+            if axis is not None and not scaling and not reflection:
+                res, share[name] = _planar_update(y, mean[f], prec[f], world, f, axis, cur[name])
+            else:
+                k = np.linalg.solve(P_t, sum(h for g, (_, h) in enumerate(world) if g != f)[..., None])[..., 0]
+                res, share[name] = _update(y, mean[f], P_t, world[f][0], k, axis, scaling, reflection)
+            new = Frame(res.scale * res.A, res.b)
+            moved = moved or _moved(new, cur[name], tol_m, tol_rad)
+            cur[name], fits[name] = new, res
+            world[f] = _world(new.A, new.b, mean[f], prec[f])
+        if not moved or (len(unknown) == 1 and axis is not None and not scaling and not reflection):
+            converged = True  # one frame by the global yaw search: the others held, nothing left to move
+            break
+    P_t = sum(P for P, _ in world)
+    e = y - np.linalg.solve(P_t, sum(h for _, h in world)[..., None])[..., 0]
+    cost = float(np.einsum("ti,tij,tj->", e, P_t, e))
+    return cur, fits, PartialTrace(it, converged, share, cost)
+
+
+def mean_frame(frames: Sequence[Frame], axis: int | None) -> Frame:
+    """The average of demonstration frames: mean origin, rotation nearest the mean matrix.
+
+    With a planar ``axis`` the rotation is the one about that axis at the circular mean angle
+    (scaled or mirrored training frames: the mean matrix is kept as it is).
+    """
+    A = np.mean([fr.A for fr in frames], axis=0)
+    b = np.mean([fr.b for fr in frames], axis=0)
+    if not all(fr.is_rotation() for fr in frames):
+        return Frame(A, b)
+    if axis is not None:
+        i, j = [k for k in range(3) if k != axis]
+        theta = math.atan2(A[j, i] - A[i, j], A[i, i] + A[j, j])
+        R = np.eye(3)
+        R[i, i] = R[j, j] = math.cos(theta)
+        R[j, i], R[i, j] = math.sin(theta), -math.sin(theta)
+        return Frame(R, b)
+    U, _, Vt = np.linalg.svd(A)
+    R = U @ Vt
+    if np.linalg.det(R) < 0:
+        U[:, -1] *= -1.0
+        R = U @ Vt
+    return Frame(R, b)
+
+
+__all__ = ["PartialTrace", "infer_partial_frames", "mean_frame"]
