@@ -502,15 +502,13 @@ class TPInference:
                 raise NotARotationError(f"TPInference: cannot infer frame {name!r}: {self.frame_issues_[name]}; "
                                         f"or give it in known_frames")
         starts = [{n: known.get(n, self.mean_frames_[n]) for n in model.frame_names_}]
-        global_yaw = self.axis_ is not None and not self.scaling_ and not self.reflection_
-        try:  # the thesis' match of the observed steps, the second start (not needed by the global yaw search)
-            if global_yaw:
-                raise DegenerateInputError("one start")
-            matched = {n: TPInference.match_frame(self, f, target)[0] for f, n in enumerate(model.frame_names_)
-                       if n in unknown}
-            starts.append({**starts[0], **{n: Frame(r.scale * r.A, r.b) for n, r in matched.items()}})
-        except (DegenerateInputError, NonFiniteError, SingularFrameError):
-            pass
+        if self.axis_ is None or self.scaling_ or self.reflection_:  # a local search: a second start,
+            try:  # the thesis' match of the observed steps (the planar yaw search is global and needs none)
+                matched = {n: TPInference.match_frame(self, f, target)[0]
+                           for f, n in enumerate(model.frame_names_) if n in unknown}
+                starts.append({**starts[0], **{n: Frame(r.scale * r.A, r.b) for n, r in matched.items()}})
+            except (DegenerateInputError, NonFiniteError, SingularFrameError):
+                pass
         best = None
         for start in starts:
             try:
