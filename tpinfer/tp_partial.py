@@ -44,6 +44,7 @@ import numpy as np
 
 from tpinfer.frames import Frame
 from tpinfer.procrustes import ProcrustesResult
+from tpinfer.small_linalg import inv_sym, matmul, matvec
 
 
 @dataclass(frozen=True)
@@ -145,10 +146,34 @@ def _update(y: np.ndarray, mean: np.ndarray, P_t: np.ndarray, P_f: np.ndarray, k
 
 
 #: Yaw grids of the planar search (angles, half-width [rad]): 24 over the circle, then two finer grids
-#: around the best, each closed by the vertex of the parabola through the best and its neighbours.
+#: around the best, each closed by the vertex of the parabola through its best and the neighbours.
 YAW_LEVELS = ((24, math.pi), (7, math.pi / 24), (7, math.pi / 144))
-#: The coarse grid reads about this many of the observed steps.
-COARSE_STEPS = 35
+#: About how many of the observed steps each level reads (every stride-th step).
+LEVEL_STEPS = (35, 50, 70)
+
+
+def _turned(prec: np.ndarray, mean: np.ndarray, thetas: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
+    """``R P Rᵀ`` (K, m, 3, 3) and ``R m`` (K, m, 3) for the K rotations by ``thetas`` about ``axis``,
+    element-wise (the double-angle form of the congruence)."""
+    i, j = [k for k in range(3) if k != axis]
+    c, s = np.cos(thetas)[:, None], np.sin(thetas)[:, None]
+    c2, s2 = np.cos(2.0 * thetas)[:, None], np.sin(2.0 * thetas)[:, None]
+    pii, pjj, pij = prec[None, :, i, i], prec[None, :, j, j], prec[None, :, i, j]
+    pia, pja = prec[None, :, i, axis], prec[None, :, j, axis]
+    half_sum, half_diff = 0.5 * (pii + pjj), 0.5 * (pii - pjj)
+    K, m = thetas.shape[0], prec.shape[0]
+    P = np.empty((K, m, 3, 3))
+    P[..., i, i] = half_sum + half_diff * c2 - pij * s2
+    P[..., j, j] = half_sum - half_diff * c2 + pij * s2
+    P[..., i, j] = P[..., j, i] = half_diff * s2 + pij * c2
+    P[..., i, axis] = P[..., axis, i] = c * pia - s * pja
+    P[..., j, axis] = P[..., axis, j] = s * pia + c * pja
+    P[..., axis, axis] = prec[None, :, axis, axis]
+    Rm = np.empty((K, m, 3))
+    Rm[..., i] = c * mean[None, :, i] - s * mean[None, :, j]
+    Rm[..., j] = s * mean[None, :, i] + c * mean[None, :, j]
+    Rm[..., axis] = mean[None, :, axis]
+    return P, Rm
 
 
 def _yaw_costs(thetas: np.ndarray, y: np.ndarray, mean: np.ndarray, prec: np.ndarray, P_o: np.ndarray,
@@ -160,50 +185,44 @@ def _yaw_costs(thetas: np.ndarray, y: np.ndarray, mean: np.ndarray, prec: np.nda
     ``b = (Σ W)⁻¹ Σ P_f P_t⁻¹ g`` with ``W = P_f P_t⁻¹ P_f``. Vectorised over the K angles.
     Returns costs (K,) and origins (K, D).
     """
-    i, j = [k for k in range(3) if k != axis]
-    K = thetas.shape[0]
-    R = np.tile(np.eye(3), (K, 1, 1))
-    R[:, i, i] = R[:, j, j] = np.cos(thetas)
-    R[:, j, i] = np.sin(thetas)
-    R[:, i, j] = -R[:, j, i]
-    P_f = R[:, None] @ prec[None] @ np.swapaxes(R, 1, 2)[:, None]  # (K, m, D, D)
+    P_f, Rm = _turned(prec, mean, thetas, axis)
     P_t = P_f + P_o[None]
-    Rm = np.einsum("kij,tj->kti", R, mean)
-    g = np.einsum("ktij,tj->kti", P_t, y) - h_o[None] - np.einsum("ktij,ktj->kti", P_f, Rm)
-    S = np.linalg.inv(P_t)
-    FS = P_f @ S  # P_f P_t⁻¹
-    W = (FS @ P_f).sum(axis=1)
-    v = np.einsum("ktij,ktj->ki", FS, g)
+    g = matvec(P_t, y[None]) - h_o[None] - matvec(P_f, Rm)
+    S = inv_sym(P_t)
+    FS = matmul(P_f, S)  # P_f P_t⁻¹
+    W = matmul(FS, P_f).sum(axis=1)
+    v = matvec(FS, g).sum(axis=1)
     b = np.linalg.solve(W, v[..., None])[..., 0]
-    cost = np.einsum("kti,ktij,ktj->k", g, S, g) - np.einsum("ki,ki->k", b, v)
+    cost = (g * matvec(S, g)).sum(axis=(1, 2)) - (b * v).sum(axis=1)
     return cost, b
+
+
+def _parabola_vertex(thetas: np.ndarray, costs: np.ndarray, k: int) -> float:
+    """The vertex of the parabola through grid point k and its neighbours (k itself at an edge or a concave fit)."""
+    if not 0 < k < thetas.shape[0] - 1:
+        return float(thetas[k])
+    c0, c1, c2 = (float(v) for v in costs[k - 1:k + 2])
+    h, curv = float(thetas[1] - thetas[0]), c0 - 2.0 * c1 + c2
+    return float(thetas[k] + 0.5 * h * (c0 - c2) / curv) if curv > 0 else float(thetas[k])
 
 
 def _yaw_search(y: np.ndarray, mean: np.ndarray, prec: np.ndarray, P_o: np.ndarray, h_o: np.ndarray,
                 axis: int, theta0: float) -> tuple[float, np.ndarray, float]:
-    """The global minimum over yaw of :func:`_yaw_costs` by nested grids (:data:`YAW_LEVELS`)."""
+    """The global minimum over yaw of :func:`_yaw_costs` by nested grids (:data:`YAW_LEVELS`).
+
+    Each level reads every ``stride``-th observed step (at most :data:`LEVEL_STEPS` of them) and
+    is centred on the previous level's parabola vertex; the result is evaluated on every step.
+    """
     best = theta0
-    cost = b = None
-    stride = max(1, y.shape[0] // COARSE_STEPS)
-    for n, half in YAW_LEVELS:
+    m = y.shape[0]
+    for (n, half), steps in zip(YAW_LEVELS, LEVEL_STEPS, strict=True):
         thetas = best + np.linspace(-half, half, n, endpoint=half < math.pi)
-        if half >= math.pi:  # the coarse grid on every stride-th step only: where the basin is
-            costs, origins = _yaw_costs(thetas, y[::stride], mean[::stride], prec[::stride], P_o[::stride],
-                                        h_o[::stride], axis)
-            best = float(thetas[int(np.argmin(costs))])
-            continue
-        costs, origins = _yaw_costs(thetas, y, mean, prec, P_o, h_o, axis)
+        sl = slice(None, None, max(1, m // steps))
+        costs, _ = _yaw_costs(thetas, y[sl], mean[sl], prec[sl], P_o[sl], h_o[sl], axis)
         k = int(np.argmin(costs))
-        best, cost, b = float(thetas[k]), float(costs[k]), origins[k]
-        if 0 < k < n - 1 and half < math.pi:  # the vertex of the parabola through the best and its neighbours
-            c0, c1, c2 = (float(v) for v in costs[k - 1:k + 2])
-            h, curv = float(thetas[1] - thetas[0]), c0 - 2.0 * c1 + c2
-            if curv > 0:
-                vertex = np.array([best + 0.5 * h * (c0 - c2) / curv])
-                vc, vb = _yaw_costs(vertex, y, mean, prec, P_o, h_o, axis)
-                if float(vc[0]) < cost:
-                    best, cost, b = float(vertex[0]), float(vc[0]), vb[0]
-    return best, b, cost
+        best = float(thetas[k]) if half >= math.pi else _parabola_vertex(thetas, costs, k)
+    cost, b = _yaw_costs(np.array([best]), y, mean, prec, P_o, h_o, axis)
+    return best, b[0], float(cost[0])
 
 
 def _planar_update(y: np.ndarray, mean: np.ndarray, prec: np.ndarray, world: list, f: int, axis: int,
