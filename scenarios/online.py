@@ -10,18 +10,23 @@ episode, human and robot moving together:
    not the fraction) and predicts the whole robot movement
    (:meth:`scenarios.methods.BoundMethod.predict_partial`; a method that cannot
    gives a failure record). The prediction is taken as instantaneous.
-3. The robot's plan starts at ``t_obs``. Its timing rule (:func:`hold_for_human`,
-   declared, the controller's): the plan waits at its last point outside the
-   *shared workspace* (the points within :data:`SHARED_RADIUS_M` of where the
-   human's hand is and is predicted to go from the estimated phase on; of the
-   whole observed path when the method predicts no human movement) until the
-   human's predicted end plus the hand's withdrawal plus :data:`SAFETY_MARGIN_S`.
-   The human's end is predicted from what the method returned
-   (``t_obs / info["phase"]``), else from the training demonstrations' mean
-   duration; never from the test movement's future.
+3. The robot's plan starts at ``t_obs``. Its timing rule (declared, the controller's; never
+   the test movement's future): the human's end is predicted from what the method returned
+   (``t_obs / info["phase"]``), else from the training demonstrations' mean duration.
+   With a predicted human movement (``info["human"]``) the rule is *timed*
+   (:func:`hold_for_predicted_hand`): a plan point executed at time τ must be more than
+   :data:`SHARED_RADIUS_M` from every position the hand is predicted to have within
+   ±:data:`TIMING_SLACK_S` of τ (the rest of the predicted movement spread over the time to
+   the predicted end, then the hand at its last point through the withdrawal); the shortest
+   wait, inserted before one plan point, that satisfies it. Without one (the method predicts
+   no human movement) it is untimed (:func:`hold_for_human`): the plan waits at its last
+   point outside the *shared workspace* (the points within :data:`SHARED_RADIUS_M` of the
+   whole observed path) until the predicted end plus the withdrawal plus
+   :data:`SAFETY_MARGIN_S`.
 4. Optionally (``replan_hz``) the method predicts again from each longer
    prefix while the human moves; each new plan is blended into the current
-   one over :data:`BLEND_S` (:func:`replanned`). The plan is composed before
+   one over :data:`BLEND_S` (:func:`replanned`); the wait of step 3 is decided with
+   the first prediction (replanning moves the points, not the timing). The plan is composed before
    the physics runs, which is equivalent to replanning online: a plan point
    executed at time t is made only of predictions from prefixes observed by t.
 5. ``sim.episode.execute_plan(..., robot_start_s=...)`` runs both; the safety
@@ -91,6 +96,81 @@ def hold_for_human(plan: Any, human_path: np.ndarray, t_obs: float, t_clear: flo
     return replace(plan, times=times), wait
 
 
+#: Half-width of the window of the hand's predicted timing a plan point must clear, in [s]
+#: (after the withdrawal it is the same margin as :data:`SAFETY_MARGIN_S`).
+TIMING_SLACK_S = SAFETY_MARGIN_S
+#: Steps of the wait search of :func:`hold_for_predicted_hand`, in [s].
+WAIT_STEP_S = 0.05
+#: Plan points this close to the first one, before the robot has moved, are its start pose, in [m].
+START_POSE_TOL_M = 0.01
+
+
+def predicted_hand(path: np.ndarray, t_obs: float, t_end: float, t_clear: float,
+                   dt: float = WAIT_STEP_S) -> tuple[np.ndarray, np.ndarray]:
+    """Where the hand is predicted to be over time: times (K,) from ``t_obs`` to ``t_clear`` [s] and points (K, 3).
+
+    ``path`` (N, 3) is the predicted rest of the hand's movement, from now (``t_obs``) to its
+    predicted end ``t_end``, spread uniformly in time; from ``t_end`` to ``t_clear`` (the
+    withdrawal) the hand counts as still at the path's last point.
+    """
+    times = np.arange(t_obs, t_clear + dt, dt)
+    u = np.clip((times - t_obs) / max(t_end - t_obs, 1e-9), 0.0, 1.0) * (len(path) - 1)
+    k = np.minimum(u.astype(int), len(path) - 2) if len(path) > 1 else np.zeros(len(u), dtype=int)
+    frac = (u - k)[:, None]
+    pts = path[k] if len(path) == 1 else (1.0 - frac) * path[k] + frac * path[k + 1]
+    return times, pts
+
+
+def _clear(tau: np.ndarray, near: np.ndarray, hand_times: np.ndarray) -> bool:
+    """Whether no plan point (times ``tau``) is near a hand position within the timing slack of it."""
+    return not np.any((np.abs(tau[:, None] - hand_times[None, :]) <= TIMING_SLACK_S) & near)
+
+
+def hold_for_predicted_hand(plan: Any, hand_times: np.ndarray, hand_points: np.ndarray, t_obs: float,
+                            t_clear: float) -> tuple[Any, float]:
+    """The plan with the shortest wait that keeps every point clear of the hand *when it is there*.
+
+    The declared timing rule with a predicted human movement: a plan point executed at time τ
+    must be more than :data:`SHARED_RADIUS_M` from every predicted hand position within
+    ±:data:`TIMING_SLACK_S` of τ (:func:`predicted_hand`: through the withdrawal; then the hand
+    is gone, so a point by the hand's last position waits until the withdrawal + the slack,
+    the moment :func:`hold_for_human` would give it). One wait is inserted before one plan
+    point; both are searched (the point among those near a predicted hand position, the wait
+    in steps of :data:`WAIT_STEP_S` up to the untimed rule's wait), the shortest wait kept
+    (the latest point for it). The robot's start pose (the points before it first moves more
+    than :data:`START_POSE_TOL_M`) needs no clearing: waiting keeps it in the same place.
+    ``t_clear`` is the untimed rule's (:func:`hold_for_human`), also the fallback.
+    """
+    full, full_wait = hold_for_human(plan, hand_points, t_obs, t_clear)
+    if full_wait <= 0.0:
+        return full, 0.0
+    pts = np.asarray(plan.points, dtype=float)
+    times = np.asarray(plan.times, dtype=float)
+    near_all = np.linalg.norm(pts[:, None, :] - hand_points[None, :, :], axis=2) <= SHARED_RADIUS_M  # (P, K)
+    # the robot still at its start pose: waiting there or not is the same place, so it needs no clearing
+    moved = np.flatnonzero(np.linalg.norm(pts - pts[0], axis=1) > START_POSE_TOL_M)
+    near_all[: moved[0] if moved.size else len(pts)] = False
+    rows = np.flatnonzero(near_all.any(axis=1))
+    if rows.size == 0:
+        return plan, 0.0
+    near = near_all[rows]
+    tau0 = t_obs + times[rows]
+    best_wait, best_j = full_wait, None
+    for j in rows[::-1]:  # latest insertion point first: the robot moves as long as it may
+        later = rows >= j
+        for wait in np.arange(0.0, best_wait - 1e-9, WAIT_STEP_S):
+            if _clear(tau0 + wait * later, near, hand_times):
+                best_wait, best_j = float(wait), int(j)
+                break
+        if best_wait == 0.0:
+            return plan, 0.0
+    if best_j is None:
+        return full, full_wait
+    shifted = times.copy()
+    shifted[best_j:] += best_wait
+    return replace(plan, times=shifted), best_wait
+
+
 def _smooth(x: np.ndarray) -> np.ndarray:
     """Min-jerk blend weight 10x^3 - 15x^4 + 6x^5 of x clipped to [0, 1]."""
     x = np.clip(x, 0.0, 1.0)
@@ -157,13 +237,17 @@ def _plan(t: Any, test: Any, train: list, pred: Any, t_obs: float, prefix_path: 
     plan = t.robot_plan(pred.robot, pred.gripper, test)
     path = (pred.info or {}).get("human")
     phase = (pred.info or {}).get("phase")
-    if path is None or phase is None:  # no predicted future: the whole observed path counts
-        path = prefix_path
-    else:  # where the hand is now and where it is predicted to go from the estimated phase on
-        path = np.asarray(path, dtype=float)
-        path = np.vstack([prefix_path[-1:], path[int(float(phase) * (len(path) - 1)):]])
-    t_clear = predicted_human_end(pred, t_obs, train) + float(getattr(t, "withdraw_s", 0.0)) + SAFETY_MARGIN_S
-    return hold_for_human(plan, path, t_obs, t_clear)
+    t_end = predicted_human_end(pred, t_obs, train)
+    t_gone = t_end + float(getattr(t, "withdraw_s", 0.0))
+    t_clear = t_gone + SAFETY_MARGIN_S
+    if path is None or phase is None:  # no predicted future: the whole observed path counts, untimed
+        return hold_for_human(plan, prefix_path, t_obs, t_clear)
+    # where the hand is now and where it is predicted to go from the estimated phase on, and when
+    # (still at its last point through the withdrawal; the timing slack is the safety margin)
+    path = np.asarray(path, dtype=float)
+    path = np.vstack([prefix_path[-1:], path[int(float(phase) * (len(path) - 1)):]])
+    hand_times, hand_points = predicted_hand(path, t_obs, t_end, t_gone)
+    return hold_for_predicted_hand(plan, hand_times, hand_points, t_obs, t_clear)
 
 
 def _updates(bound: Any, t: Any, test: Any, t_obs: float, observe: float, replan_hz: float | None):
@@ -224,5 +308,6 @@ def _reason(what: str, exc: BaseException) -> str:
     return f"{what}: {type(exc).__name__}{': ' + msg if msg else ''}"[:300]
 
 
-__all__ = ["BLEND_S", "SAFETY_MARGIN_S", "SHARED_RADIUS_M", "hold_for_human", "human_prefix", "observe_episode",
-           "predicted_human_end", "replanned"]
+__all__ = ["BLEND_S", "SAFETY_MARGIN_S", "SHARED_RADIUS_M", "TIMING_SLACK_S", "WAIT_STEP_S", "hold_for_human",
+           "hold_for_predicted_hand", "human_prefix", "observe_episode", "predicted_hand", "predicted_human_end",
+           "replanned"]

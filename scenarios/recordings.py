@@ -601,6 +601,8 @@ class RecordingSpec:
         pour_target_object: the object poured into (its centre is the pour target), or None.
         object_frames: ``((frame, object), ...)``: frames at an object's final bottom centre with the
             object frame's orientation (the tower's ``cup1``, ``cup2``).
+        start_frames: ``((frame, object), ...)``: frames at an object's start bottom centre with the
+            robot seat's orientation (the robot's own cup, ``robot_cup``: known to the robot).
         task_point_event: the event at the task point of the error metric.
         shift_events: four event names (or ``"start"``, ``"end"``) of the validity shift's window.
         site: the robot plan's tracked site (``"held"`` or ``"tool"``).
@@ -617,6 +619,7 @@ class RecordingSpec:
     tilt_object: str | None = None
     pour_target_object: str | None = None
     object_frames: tuple[tuple[str, str], ...] = ()
+    start_frames: tuple[tuple[str, str], ...] = ()
     task_point_event: str = "robot_release"
     shift_events: tuple[str, str, str, str] = ("robot_lift", "robot_release", "end", "end")
     site: str = "held"
@@ -625,7 +628,7 @@ class RecordingSpec:
     def __post_init__(self) -> None:
         names = [o.name for o in self.objects]
         refs = [*self.human_carries, self.robot_object, self.touch_object, self.tilt_object,
-                self.pour_target_object, *(o for _, o in self.object_frames)]
+                self.pour_target_object, *(o for _, o in self.object_frames), *(o for _, o in self.start_frames)]
         missing = sorted({r for r in refs if r is not None and r not in names})
         if missing:
             raise RecordingError(f"{self.task}: recording spec names objects {missing} that are not among its "
@@ -1127,6 +1130,8 @@ def demonstration_from_recording(spec: RecordingSpec, rec: Recording, steps: int
     objects = tuple(ObjectSpec(o.name, o.kind, tuple(_start_bottom(rec, o.name)), _start_yaw(rec.objects[o.name]),
                                o.inverted, o.fixed) for o in spec.objects)
     frames = _task_frames(spec, rec, setup, placements)
+    for name, obj in spec.start_frames:
+        frames[name] = Frame(setup.robot_frame.A, np.asarray(_start_bottom(rec, obj), dtype=np.float64))
     robot_parts = _robot_parts(spec, fr, steps)
     human = rec.human.sample(np.linspace(rec.human.start, rec.human.end, steps))
     robot = rec.robot.sample(np.linspace(rec.robot.start, rec.robot.end, steps))

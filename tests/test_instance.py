@@ -20,7 +20,7 @@ def inst():
 def test_every_generated_demonstration_carries_its_instance(inst):
     assert isinstance(inst, TaskInstance) and (inst.task, inst.position, inst.demo) == ("tower", 2, 1)
     assert {o.name for o in inst.objects} == {"cup1", "cup2", "cup_r"} and inst.site == "held"
-    assert set(inst.frames) == {"human", "robot", "object", "cup1", "cup2"}
+    assert set(inst.frames) == {"human", "robot", "object", "cup1", "cup2", "robot_cup"}
     assert inst.success_params == ("object",) and 0 <= inst.task_point < 200
 
 

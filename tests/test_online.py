@@ -76,6 +76,44 @@ def test_hold_keeps_the_robot_out_of_the_shared_workspace_until_the_human_is_cle
     assert none == 0.0 and same is plan
 
 
+def test_timed_hold_waits_only_where_the_hand_will_be_when_the_robot_gets_there():
+    from sim.types import RobotPlan
+
+    # the hand moves from x = 0 to x = 1 over 1 s..3 s (predicted), then withdraws until 3.8 s
+    path = np.stack([np.linspace(0.0, 1.0, 21), np.zeros(21), np.zeros(21)], axis=1)
+    hand_t, hand_p = online.predicted_hand(path, t_obs=1.0, t_end=3.0, t_clear=3.8)
+    assert hand_t[0] == pytest.approx(1.0) and np.allclose(hand_p[0], 0.0) and np.allclose(hand_p[-1], [1, 0, 0])
+    t = np.linspace(0.0, 4.0, 401)
+    # a robot coming down to where the hand *was* (x = 0, within 0.25 m from 1 + 2 s on, when the
+    # hand is at x = 1): no wait
+    behind = RobotPlan(t, np.stack([np.zeros(401), np.linspace(0.5, 0.0, 401), np.zeros(401)], axis=1),
+                       np.zeros(401))
+    same, wait = online.hold_for_predicted_hand(behind, hand_t, hand_p, t_obs=1.0, t_clear=4.3)
+    assert wait == 0.0 and same is behind
+    # a robot going to the hand's last position: it may arrive only after the withdrawal + the slack
+    to_end = RobotPlan(t, np.stack([np.full(401, 1.0), np.linspace(0.6, 0.0, 401), np.zeros(401)], axis=1),
+                       np.zeros(401))
+    held, wait = online.hold_for_predicted_hand(to_end, hand_t, hand_p, t_obs=1.0, t_clear=4.3)
+    first_near = 1.0 + held.times[np.flatnonzero(np.linalg.norm(to_end.points - [1, 0, 0], axis=1) <= 0.25)[0]]
+    assert wait > 0.0 and first_near >= 3.8 + online.TIMING_SLACK_S - online.WAIT_STEP_S - 1e-9
+    untimed, full = online.hold_for_human(to_end, hand_p, 1.0, 4.3)
+    assert wait <= full + 1e-9
+
+
+def test_timed_hold_leaves_the_start_pose_alone():
+    from sim.types import RobotPlan
+
+    path = np.zeros((5, 3))
+    hand_t, hand_p = online.predicted_hand(path, t_obs=1.0, t_end=2.0, t_clear=2.5)
+    t = np.linspace(0.0, 2.0, 201)
+    pts = np.zeros((201, 3)) + [0.2, 0.0, 0.0]  # the robot rests 0.2 m from the hand, then leaves the radius
+    pts[100:, 0] = np.linspace(0.26, 1.0, 101)
+    plan = RobotPlan(t, pts, np.zeros(201))
+    same, wait = online.hold_for_predicted_hand(plan, hand_t, hand_p, t_obs=1.0, t_clear=3.0)
+    assert wait == 0.0 and same is plan  # waiting at the start pose would keep it where it is
+    assert online.hold_for_human(plan, hand_p, 1.0, 3.0)[1] > 0.0  # the untimed rule holds it there
+
+
 def test_replanning_blends_smoothly_and_only_after_each_prediction():
     from sim.types import RobotPlan
 

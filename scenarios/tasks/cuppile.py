@@ -22,7 +22,7 @@ from scenarios.instance import CarrySpan, ObjectSpec, TaskInstance
 from scenarios.recordings import RecordedObject, RecordingSpec
 from scenarios.tasks.base import Predicate, ViaPointTask, demonstration, register
 from sim.constants import GRIPPER_CLOSE_S, GRIPPER_OPEN_S, PREGRASP_HEIGHT
-from tpinfer import Demonstration
+from tpinfer import Demonstration, Frame
 
 #: The human releases the cup this far above the table; it drops and settles, in [m].
 RELEASE_CLEARANCE = 0.003
@@ -44,9 +44,20 @@ class Cuppile(ViaPointTask):
         task="cuppile", objects=(RecordedObject("cup_h", "cup"), RecordedObject("cup_r", "cup")),
         human_carries=("cup_h",),
         robot_object="cup_r",
+        start_frames=(("robot_cup", "cup_r"),),
         task_point_event="robot_release",
         shift_events=("robot_lift", "robot_release", "end", "end"),
         min_after_task_point_s=GRIPPER_OPEN_S)
+    #: Frames known at prediction time: the seats and the robot's own cup (``robot_cup``, at its
+    #: spot with the robot seat's orientation), which differs between setups (Test 3).
+    known_frames = ("human", "robot", "robot_cup")
+    #: The TP methods whose robot model sees the movement from the robot's cup too (the reach and
+    #: grasp are fixed there, not in the seat frame, when the spot changes: Test 3).
+    robot_cup_methods: tuple[str, ...] = ("tp-em",)
+
+    def method_options(self, name: str) -> dict:
+        """Constructor keywords of the built-in method ``name``: tp-em's robot model gets ``robot_cup``."""
+        return {"robot_frames": ("robot", "robot_cup", "object")} if name in self.robot_cup_methods else {}
 
     def make_demo(self, setup: D.Setup, placement: D.Placement, k: int, rng: np.random.Generator,
                   var: D.Variability) -> Demonstration:
@@ -105,7 +116,7 @@ class Cuppile(ViaPointTask):
         hev, rev = human_path.fractions(), robot_path.fractions()
         inst = TaskInstance(
             task=self.name, position=0, demo=k, setup=setup,
-            frames={"human": hf, "robot": rf, "object": placement.frame},
+            frames={"human": hf, "robot": rf, "object": placement.frame, "robot_cup": Frame(rf.A, c_bottom)},
             objects=(ObjectSpec("cup_h", "cup", s_bottom), ObjectSpec("cup_r", "cup", c_bottom)),
             carries=(CarrySpan("cup_h", 0.0, hev["human_release"]),),
             placements={"cup_h": p_bottom, "cup_r": p_bottom + up * cup.height},

@@ -54,6 +54,7 @@ class Tower(ViaPointTask):
         human_carries=("cup1", "cup2"),
         robot_object="cup_r",
         object_frames=(("cup1", "cup1"), ("cup2", "cup2")),
+        start_frames=(("robot_cup", "cup_r"),),
         task_point_event="robot_release",
         shift_events=("robot_lift", "robot_release", "end", "end"),
         min_after_task_point_s=GRIPPER_OPEN_S)
@@ -63,13 +64,16 @@ class Tower(ViaPointTask):
     #: physics (Test 2, demonstration seeds 0-2, 135 episodes each): tp-em median task-point error
     #: 5.5 -> 4.2 mm; tp-planar 8.9 -> 8.5 mm (not adopted: within noise, and tp-planar stays as it was).
     cup_frame_methods: tuple[str, ...] = ("tp-em",)
+    #: Frames known at prediction time: the seats and the robot's own cup (``robot_cup``, at its spot with
+    #: the robot seat's orientation; it differs between setups, Test 3). tp-em's robot model sees it.
+    known_frames = ("human", "robot", "robot_cup")
     cup_frames: tuple[str, ...] = ("object", "cup1", "cup2")
 
     def method_options(self, name: str) -> dict:
         """Constructor keywords of the built-in method ``name`` on Tower: the cup frames of the TP models."""
         if name not in self.cup_frame_methods:
             return {}
-        return {"human_frames": ("human", *self.cup_frames), "robot_frames": ("robot", *self.cup_frames)}
+        return {"human_frames": ("human", *self.cup_frames), "robot_frames": ("robot", "robot_cup", *self.cup_frames)}
 
     def make_demo(self, setup: D.Setup, placement: D.Placement, k: int, rng: np.random.Generator,
                   var: D.Variability) -> Demonstration:
@@ -105,7 +109,7 @@ class Tower(ViaPointTask):
         inst = TaskInstance(
             task=self.name, position=0, demo=k, setup=setup,
             frames={"human": hf, "robot": rf, "object": of,
-                    "cup1": Frame(of.A, places[0]), "cup2": Frame(of.A, places[1])},
+                    "cup1": Frame(of.A, places[0]), "cup2": Frame(of.A, places[1]), "robot_cup": Frame(rf.A, c_bottom)},
             objects=(ObjectSpec("cup1", "tapered_cup", starts[0], inverted=True),
                      ObjectSpec("cup2", "tapered_cup", starts[1], inverted=True),
                      ObjectSpec("cup_r", "cup", c_bottom)),
