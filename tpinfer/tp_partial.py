@@ -29,6 +29,15 @@ unknown frame in turn until no frame moves more than ``tol_m`` / ``tol_rad``
 demonstrations' mean frame and the thesis' match of the observed steps) and keeps
 the one of lower ``cost``.
 
+**The origin's prior.** What the first part of a movement says about an
+unknown frame's origin can be little in some direction (the height of a frame
+on the table, from a hand still in the air). The origin therefore carries a
+Gaussian prior from the training demonstrations' frames (:class:`Prior`: their
+mean and covariance, floored at :data:`PRIOR_FLOOR_M`), added to the cost:
+``(b - μ_b)ᵀ Λ (b - μ_b)``. A direction the training frames share (the table
+height) is held there; one they spread over (the placement on the table) is
+barely constrained.
+
 On a whole movement this is the likelihood the thesis approximates; the
 package keeps the thesis' form there (bit for bit) and uses this one only for
 a partial observation (:meth:`tpinfer.TPInference.predict` with ``phase``).
@@ -71,6 +80,31 @@ class PartialTrace:
         """A plain summary for ``Prediction.info``."""
         return {"iterations": self.iterations, "converged": self.converged,
                 "observed_weight": dict(self.observed_weight), "cost": self.cost}
+
+
+@dataclass(frozen=True)
+class Prior:
+    """A Gaussian prior on an inferred frame's origin, from the training frames (:meth:`from_frames`).
+
+    Attributes:
+        mean: (D,) the training origins' mean, in [m].
+        precision: (D, D) the inverse of their covariance plus :data:`PRIOR_FLOOR_M` ² I, in [1/m²].
+    """
+
+    mean: np.ndarray
+    precision: np.ndarray
+
+    @classmethod
+    def from_frames(cls, frames: Sequence[Frame]) -> Prior:
+        """The prior of the origins of ``frames`` (mean, covariance floored at :data:`PRIOR_FLOOR_M`)."""
+        b = np.array([fr.b for fr in frames])
+        cov = np.cov(b.T, bias=True) if len(b) > 1 else np.zeros((b.shape[1], b.shape[1]))
+        return cls(b.mean(axis=0), np.linalg.inv(np.atleast_2d(cov) + PRIOR_FLOOR_M ** 2 * np.eye(b.shape[1])))
+
+
+#: The standard-deviation floor of :class:`Prior`, in [m]: an origin every training frame shares
+#: (the table height of a planar task) is held within about this much.
+PRIOR_FLOOR_M = 2e-3
 
 
 def _world(A: np.ndarray, b: np.ndarray, mean: np.ndarray, prec: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -125,7 +159,7 @@ def _rotation(q: np.ndarray, D: int, axis: int | None, scaling: bool, reflection
 
 
 def _update(y: np.ndarray, mean: np.ndarray, P_t: np.ndarray, P_f: np.ndarray, k: np.ndarray, axis: int | None,
-            scaling: bool, reflection: bool) -> tuple[ProcrustesResult, float]:
+            scaling: bool, reflection: bool, prior: Prior | None = None) -> tuple[ProcrustesResult, float]:
     """One re-linearised step for one frame: its fit and the weight share of the observed steps."""
     D = y.shape[1]
     K = np.linalg.solve(P_t, P_f)  # K_t = P_t⁻¹ P_f
@@ -136,7 +170,9 @@ def _update(y: np.ndarray, mean: np.ndarray, P_t: np.ndarray, P_f: np.ndarray, k
     q = np.linalg.lstsq(G, np.einsum("tai,ta->i", B, Py - np.einsum("tij,tj->ti", W, c)), rcond=None)[0]
     A, scale = _rotation(q, D, axis, scaling, reflection)
     W_sum = W.sum(axis=0)
-    b = np.linalg.solve(W_sum, (Py - np.einsum("tij,tj->ti", W, mean @ (scale * A).T)).sum(axis=0))
+    rhs = (Py - np.einsum("tij,tj->ti", W, mean @ (scale * A).T)).sum(axis=0)
+    b = (np.linalg.solve(W_sum, rhs) if prior is None
+         else np.linalg.solve(W_sum + prior.precision, rhs + prior.precision @ prior.mean))
     e = y - k - np.einsum("tij,tj->ti", K, mean @ (scale * A).T + b)
     resid = float(np.mean(np.einsum("td,td->t", e, e)))
     rot = G[:2, :2] if G.shape[0] != 12 else G[:9, :9]
@@ -177,23 +213,31 @@ def _turned(prec: np.ndarray, mean: np.ndarray, thetas: np.ndarray, axis: int) -
 
 
 def _yaw_costs(thetas: np.ndarray, y: np.ndarray, mean: np.ndarray, prec: np.ndarray, P_o: np.ndarray,
-               h_o: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
+               h_o: np.ndarray, axis: int, prior: Prior | None = None, weight: float = 1.0
+               ) -> tuple[np.ndarray, np.ndarray]:
     """Mahalanobis cost ``min_b Σ_t (y_t - μ_t)ᵀ P_t (y_t - μ_t)`` and the minimising origin, per yaw.
 
     For a rotation ``R`` (about ``axis``) of the unknown frame, ``P_f = R P Rᵀ``, ``P_t = P_o + P_f``,
     ``g_t = P_t y_t - h_o - P_f R m_t``; the cost is ``Σ (g - P_f b)ᵀ P_t⁻¹ (g - P_f b)``, least at
-    ``b = (Σ W)⁻¹ Σ P_f P_t⁻¹ g`` with ``W = P_f P_t⁻¹ P_f``. Vectorised over the K angles.
-    Returns costs (K,) and origins (K, D).
+    ``b = (Σ W)⁻¹ Σ P_f P_t⁻¹ g`` with ``W = P_f P_t⁻¹ P_f``. With a ``prior`` on the origin
+    (:class:`Prior`) its term ``(b - μ_b)ᵀ Λ (b - μ_b)`` is added and ``b = (Σ W + Λ)⁻¹ (Σ P_f P_t⁻¹ g + Λ μ_b)``;
+    ``weight`` scales the data terms (a level that reads every k-th step weighs them k times).
+    Vectorised over the K angles. Returns costs (K,) and origins (K, D).
     """
     P_f, Rm = _turned(prec, mean, thetas, axis)
     P_t = P_f + P_o[None]
     g = matvec(P_t, y[None]) - h_o[None] - matvec(P_f, Rm)
     S = inv_sym(P_t)
     FS = matmul(P_f, S)  # P_f P_t⁻¹
-    W = matmul(FS, P_f).sum(axis=1)
-    v = matvec(FS, g).sum(axis=1)
-    b = np.linalg.solve(W, v[..., None])[..., 0]
-    cost = (g * matvec(S, g)).sum(axis=(1, 2)) - (b * v).sum(axis=1)
+    W = weight * matmul(FS, P_f).sum(axis=1)
+    v = weight * matvec(FS, g).sum(axis=1)
+    gsg = weight * (g * matvec(S, g)).sum(axis=(1, 2))
+    if prior is None:
+        b = np.linalg.solve(W, v[..., None])[..., 0]
+        return gsg - (b * v).sum(axis=1), b
+    b = np.linalg.solve(W + prior.precision, (v + prior.precision @ prior.mean)[..., None])[..., 0]
+    d = b - prior.mean
+    cost = gsg - 2.0 * (b * v).sum(axis=1) + (b * matvec(W, b)).sum(axis=1) + (d * (d @ prior.precision)).sum(axis=1)
     return cost, b
 
 
@@ -207,7 +251,7 @@ def _parabola_vertex(thetas: np.ndarray, costs: np.ndarray, k: int) -> float:
 
 
 def _yaw_search(y: np.ndarray, mean: np.ndarray, prec: np.ndarray, P_o: np.ndarray, h_o: np.ndarray,
-                axis: int, theta0: float) -> tuple[float, np.ndarray, float]:
+                axis: int, theta0: float, prior: Prior | None = None) -> tuple[float, np.ndarray, float]:
     """The global minimum over yaw of :func:`_yaw_costs` by nested grids (:data:`YAW_LEVELS`).
 
     Each level reads every ``stride``-th observed step (at most :data:`LEVEL_STEPS` of them) and
@@ -217,22 +261,24 @@ def _yaw_search(y: np.ndarray, mean: np.ndarray, prec: np.ndarray, P_o: np.ndarr
     m = y.shape[0]
     for (n, half), steps in zip(YAW_LEVELS, LEVEL_STEPS, strict=True):
         thetas = best + np.linspace(-half, half, n, endpoint=half < math.pi)
-        sl = slice(None, None, max(1, m // steps))
-        costs, _ = _yaw_costs(thetas, y[sl], mean[sl], prec[sl], P_o[sl], h_o[sl], axis)
+        stride = max(1, m // steps)
+        sl = slice(None, None, stride)
+        costs, _ = _yaw_costs(thetas, y[sl], mean[sl], prec[sl], P_o[sl], h_o[sl], axis, prior,
+                              m / len(range(0, m, stride)))
         k = int(np.argmin(costs))
         best = float(thetas[k]) if half >= math.pi else _parabola_vertex(thetas, costs, k)
-    cost, b = _yaw_costs(np.array([best]), y, mean, prec, P_o, h_o, axis)
+    cost, b = _yaw_costs(np.array([best]), y, mean, prec, P_o, h_o, axis, prior)
     return best, b[0], float(cost[0])
 
 
 def _planar_update(y: np.ndarray, mean: np.ndarray, prec: np.ndarray, world: list, f: int, axis: int,
-                   current: Frame) -> tuple[ProcrustesResult, float]:
+                   current: Frame, prior: Prior | None = None) -> tuple[ProcrustesResult, float]:
     """Frame f's yaw and origin by the global search of :func:`_yaw_search`, the others held."""
     P_o = sum(P for g, (P, _) in enumerate(world) if g != f)
     h_o = sum(h for g, (_, h) in enumerate(world) if g != f)
     i, j = [k for k in range(3) if k != axis]
     theta0 = math.atan2(current.A[j, i], current.A[i, i])
-    theta, b, cost = _yaw_search(y, mean, prec, P_o, h_o, axis, theta0)
+    theta, b, cost = _yaw_search(y, mean, prec, P_o, h_o, axis, theta0, prior)
     A = np.eye(3)
     A[i, i] = A[j, j] = math.cos(theta)
     A[j, i], A[i, j] = math.sin(theta), -math.sin(theta)
@@ -247,8 +293,8 @@ def _planar_update(y: np.ndarray, mean: np.ndarray, prec: np.ndarray, world: lis
 def infer_partial_frames(names: Sequence[str], means: np.ndarray, precisions: np.ndarray, y: np.ndarray,
                          frames: Mapping[str, Frame], unknown: Sequence[str], *, scaling: bool,
                          reflection: bool, axis: int | None, max_iter: int = 10, tol_m: float = 5e-4,
-                         tol_rad: float = 1e-3) -> tuple[dict[str, Frame], dict[str, ProcrustesResult],
-                                                         PartialTrace]:
+                         tol_rad: float = 1e-3, priors: Mapping[str, Prior] | None = None
+                         ) -> tuple[dict[str, Frame], dict[str, ProcrustesResult], PartialTrace]:
     """The ``unknown`` frames that make the observed first steps most likely (module docstring).
 
     Args:
@@ -259,6 +305,7 @@ def infer_partial_frames(names: Sequence[str], means: np.ndarray, precisions: np
         unknown: the names to infer.
         scaling, reflection, axis: the Procrustes setting (:func:`tpinfer.procrustes.similarity_fit`).
         max_iter: the most sweeps; tol_m [m], tol_rad [rad]: a frame moving less counts as still.
+        priors: ``{name: Prior}`` on the origins of unknown frames (:class:`Prior`), or None.
     Returns:
         (every frame, ``{unknown name: its last fit}`` (residual: mean squared distance of the
         observed points to the product mean [m²]; singular values: of the rotation block of
@@ -266,6 +313,7 @@ def infer_partial_frames(names: Sequence[str], means: np.ndarray, precisions: np
     """
     m = y.shape[0]
     cur = dict(frames)
+    prior = dict(priors or {})
     idx = {n: i for i, n in enumerate(names)}
     mean, prec = means[:, :m], precisions[:, :m]
     world = [_world(cur[n].A, cur[n].b, mean[i], prec[i]) for i, n in enumerate(names)]
@@ -279,10 +327,11 @@ def infer_partial_frames(names: Sequence[str], means: np.ndarray, precisions: np
             f = idx[name]
             P_t = sum(P for P, _ in world)
             if axis is not None and not scaling and not reflection:
-                res, share[name] = _planar_update(y, mean[f], prec[f], world, f, axis, cur[name])
+                res, share[name] = _planar_update(y, mean[f], prec[f], world, f, axis, cur[name], prior.get(name))
             else:
                 k = np.linalg.solve(P_t, sum(h for g, (_, h) in enumerate(world) if g != f)[..., None])[..., 0]
-                res, share[name] = _update(y, mean[f], P_t, world[f][0], k, axis, scaling, reflection)
+                res, share[name] = _update(y, mean[f], P_t, world[f][0], k, axis, scaling, reflection,
+                                           prior.get(name))
             new = Frame(res.scale * res.A, res.b)
             moved = moved or _moved(new, cur[name], tol_m, tol_rad)
             cur[name], fits[name] = new, res
@@ -321,4 +370,4 @@ def mean_frame(frames: Sequence[Frame], axis: int | None) -> Frame:
     return Frame(R, b)
 
 
-__all__ = ["PartialTrace", "infer_partial_frames", "mean_frame"]
+__all__ = ["PRIOR_FLOOR_M", "PartialTrace", "Prior", "infer_partial_frames", "mean_frame"]
