@@ -11,7 +11,16 @@ the product of Gaussians (eq 3.3-3.6): at step t the hand is expected at
 ``μ_g = A_g m_g + b_g``, ``P_t = Σ_g P_g``), and an unknown frame f moves that
 mean only where its precision is not negligible.
 
-**Maximum likelihood, re-linearised.** With the world precisions held at the
+**Planar frames: a global yaw search.** For a rotation ``R`` about the planar axis
+the best origin is a closed-form (weighted linear least-squares) solution and
+the cost a function of the angle alone, ``c(θ) = min_b Σ_t (y_t - μ_t)ᵀ P_t (y_t - μ_t)``
+(:func:`_yaw_costs`, the precisions turned with ``R`` exactly). It is evaluated on
+24 angles over the circle (on a subsample of the steps), then on two finer grids
+around the best, each closed by a parabola's vertex (:data:`YAW_LEVELS`); one
+frame at a time, the others held, until no frame moves.
+
+**Other frames (3-D rotations, scaling, mirrors): maximum likelihood, re-linearised.**
+With the world precisions held at the
 current frames, ``μ_t = k_t + K_t (A_f m_t + b_f)`` with ``K_t = P_t⁻¹ P_f`` and
 ``k_t = P_t⁻¹ Σ_{g≠f} P_g μ_g``, which is linear in the entries of ``(A_f, b_f)``:
 ``A_f m_t + b_f = B_t q + c_t`` (planar: ``q = (cos θ, sin θ, b)``; 3-D: ``q = (vec A, b)``).
