@@ -5,7 +5,7 @@ import pytest
 from test_tp_em import demo, known
 
 from tpinfer import Frame, NonFiniteError, ParameterError, ShapeError, TPInference, TPInferenceEM, retrieve
-from tpinfer.tp_partial import infer_partial_frames, mean_frame
+from tpinfer.tp_partial import PRIOR_FLOOR_RAD, Prior, infer_partial_frames, mean_frame
 
 
 def fitted(cls=TPInference, seed=0, **kw):
@@ -90,3 +90,12 @@ def test_the_origin_prior_holds_what_every_training_frame_shares():
     m = int(round(0.5 * (model.steps_ - 1))) + 1
     pred = model.predict(test.human[:m], known(test), phase=0.5)
     assert abs(pred.frames["object"].b[2]) < 0.01
+
+
+def test_the_angle_prior_is_the_training_angles_circular_spread():
+    frames = [Frame.from_yaw(a, [0.0, 0.0, 0.0]) for a in (np.pi - 0.1, -np.pi + 0.1, np.pi)]  # around ±π
+    prior = Prior.from_frames(frames, axis=2)
+    assert abs(abs(prior.yaw_mean) - np.pi) < 1e-9
+    assert prior.yaw_var == pytest.approx(np.mean(np.array([0.1, 0.1, 0.0]) ** 2) + PRIOR_FLOOR_RAD ** 2)
+    assert prior.yaw_cost(np.array([prior.yaw_mean + 0.1]))[0] == pytest.approx(0.01 / prior.yaw_var)
+    assert Prior.from_frames(frames).yaw_mean is None and Prior.from_frames(frames).yaw_cost(np.zeros(3)).sum() == 0

@@ -232,9 +232,9 @@ class TPInference:
     the model's first ``m = phase · (T - 1) + 1`` steps and the unknown frames are those that
     make these steps most likely under the human model's product of Gaussians
     (:func:`tpinfer.tp_partial.infer_partial_frames`: a global yaw search with planar frames,
-    a re-linearised least squares otherwise; the origins under a Gaussian prior from the
-    training frames, ``frame_priors_``, so what every demonstration shares, such as the
-    table height, is not left to the first part of a movement), not the thesis' match of each frame's own local
+    a re-linearised least squares otherwise; the origins, and planar angles, under a Gaussian
+    prior from the training frames, ``frame_priors_``, so what every demonstration shares,
+    such as the table height, is not left to the first part of a movement), not the thesis' match of each frame's own local
     means, which needs the end of the movement; the retrieval (eq 3.3-3.6) then gives the
     *whole* robot movement (T steps), and ``info["human"]`` the whole human movement the
     model expects under the inferred frames. How far a task's frames are determined by the
@@ -385,7 +385,8 @@ class TPInference:
         # partial observation: the phase reference and the start of the frame inference
         self.human_mean_ = np.mean([d.human for d in demos], axis=0)
         self.mean_frames_ = {n: mean_frame([d.frames[n] for d in demos], self.axis_) for n in human.frame_names_}
-        self.frame_priors_ = {n: Prior.from_frames([d.frames[n] for d in demos]) for n in human.frame_names_}
+        self.frame_priors_ = {n: Prior.from_frames([d.frames[n] for d in demos], self.axis_)
+                              for n in human.frame_names_}
         durs = [d.duration for d in demos]
         self.human_duration_ = None if any(v is None for v in durs) else float(np.mean(durs))
         self.reg_weights_, self.reg_product_ = float(reg_w), float(reg_p)

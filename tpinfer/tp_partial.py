@@ -45,7 +45,13 @@ Gaussian prior from the training demonstrations' frames (:class:`Prior`: their
 mean and covariance, floored at :data:`PRIOR_FLOOR_M`), added to the cost:
 ``(b - μ_b)ᵀ Λ (b - μ_b)``. A direction the training frames share (the table
 height) is held there; one they spread over (the placement on the table) is
-barely constrained.
+barely constrained. A planar frame's angle likewise (``wrap(θ - θ̄)² / σ²_θ``,
+circular mean and wrapped variance of the training angles, floored at
+:data:`PRIOR_FLOOR_RAD`): the yaw of a round cup's frame barely changes the
+human model's likelihood, and without the prior the search put it 130-230°
+from every training frame (measured on Cuppile, seed 4, position 3,
+demonstration 9), which turns the robot model's anisotropic Gaussians and
+pulls its predicted grasp 14 cm below the table.
 
 On a whole movement this is the likelihood the thesis approximates; the
 package keeps the thesis' form there (bit for bit) and uses this one only for
@@ -102,18 +108,42 @@ class Prior:
 
     mean: np.ndarray
     precision: np.ndarray
+    yaw_mean: float | None = None
+    yaw_var: float | None = None
 
     @classmethod
-    def from_frames(cls, frames: Sequence[Frame]) -> Prior:
-        """The prior of the origins of ``frames`` (mean, covariance floored at :data:`PRIOR_FLOOR_M`)."""
+    def from_frames(cls, frames: Sequence[Frame], axis: int | None = None) -> Prior:
+        """The prior of the origins of ``frames`` (mean, covariance floored at :data:`PRIOR_FLOOR_M`) and,
+        with a planar ``axis``, of their angle about it (circular mean, wrapped variance floored at
+        :data:`PRIOR_FLOOR_RAD`)."""
         b = np.array([fr.b for fr in frames])
         cov = np.cov(b.T, bias=True) if len(b) > 1 else np.zeros((b.shape[1], b.shape[1]))
-        return cls(b.mean(axis=0), np.linalg.inv(np.atleast_2d(cov) + PRIOR_FLOOR_M ** 2 * np.eye(b.shape[1])))
+        precision = np.linalg.inv(np.atleast_2d(cov) + PRIOR_FLOOR_M ** 2 * np.eye(b.shape[1]))
+        if axis is None:
+            return cls(b.mean(axis=0), precision)
+        i, j = [k for k in range(3) if k != axis]
+        yaws = np.array([math.atan2(fr.A[j, i], fr.A[i, i]) for fr in frames])
+        mu = math.atan2(float(np.mean(np.sin(yaws))), float(np.mean(np.cos(yaws))))
+        dev = _wrap(yaws - mu)
+        return cls(b.mean(axis=0), precision, mu, float(np.mean(dev ** 2)) + PRIOR_FLOOR_RAD ** 2)
+
+    def yaw_cost(self, thetas: np.ndarray) -> np.ndarray:
+        """``wrap(θ - yaw_mean)² / yaw_var`` per angle (0 without a yaw prior)."""
+        if self.yaw_mean is None or self.yaw_var is None:
+            return np.zeros(np.shape(thetas))
+        return _wrap(np.asarray(thetas) - self.yaw_mean) ** 2 / self.yaw_var
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    """Angles wrapped to [-π, π)."""
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
 
 
 #: The standard-deviation floor of :class:`Prior`, in [m]: an origin every training frame shares
 #: (the table height of a planar task) is held within about this much.
 PRIOR_FLOOR_M = 2e-3
+#: The standard-deviation floor of the angle of :class:`Prior`, in [rad] (2°).
+PRIOR_FLOOR_RAD = math.radians(2.0)
 
 
 def _world(A: np.ndarray, b: np.ndarray, mean: np.ndarray, prec: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -247,7 +277,7 @@ def _yaw_costs(thetas: np.ndarray, y: np.ndarray, mean: np.ndarray, prec: np.nda
     b = np.linalg.solve(W + prior.precision, (v + prior.precision @ prior.mean)[..., None])[..., 0]
     d = b - prior.mean
     cost = gsg - 2.0 * (b * v).sum(axis=1) + (b * matvec(W, b)).sum(axis=1) + (d * (d @ prior.precision)).sum(axis=1)
-    return cost, b
+    return cost + prior.yaw_cost(thetas), b
 
 
 def _parabola_vertex(thetas: np.ndarray, costs: np.ndarray, k: int) -> float:
@@ -379,4 +409,4 @@ def mean_frame(frames: Sequence[Frame], axis: int | None) -> Frame:
     return Frame(R, b)
 
 
-__all__ = ["PRIOR_FLOOR_M", "PartialTrace", "Prior", "infer_partial_frames", "mean_frame"]
+__all__ = ["PRIOR_FLOOR_M", "PRIOR_FLOOR_RAD", "PartialTrace", "Prior", "infer_partial_frames", "mean_frame"]
