@@ -235,8 +235,8 @@ class TPInference:
     a re-linearised least squares otherwise; the origins, and planar angles, under a Gaussian
     prior from the training frames, ``frame_priors_``, so what every demonstration shares,
     such as the table height, is not left to the first part of a movement), not the thesis'
-    match of each frame's own local means, which needs the end of the movement; the retrieval (eq 3.3-3.6) then gives the
-    *whole* robot movement (T steps), and ``info["human"]`` the whole human movement the
+    match of each frame's own local means, which needs the end of the movement; the retrieval
+    (eq 3.3-3.6) then gives the *whole* robot movement (T steps), and ``info["human"]`` the whole human movement the
     model expects under the inferred frames. How far a task's frames are determined by the
     first part of the movement is the task's (``info["partial"]["observed_weight"]``).
 
