@@ -67,9 +67,17 @@ from tpinfer._validate import (
     require_finite_result,
 )
 from tpinfer.basis import step_covariance
-from tpinfer.demonstration import Demonstration, Prediction, as_demo_list, check_demonstrations, gripper_schedule
+from tpinfer.demonstration import (
+    Demonstration,
+    Prediction,
+    as_demo_list,
+    check_demonstrations,
+    gripper_schedule,
+    resample,
+)
 from tpinfer.errors import NotFittedError, ParameterError, ShapeError
 from tpinfer.gaussians import condition_gaussian
+from tpinfer.phase import estimate_phase_with, prefix_steps
 
 #: Fewest samples a DMP can be fitted to: eq 2.17 takes second-order finite differences.
 MIN_STEPS = 3
@@ -398,6 +406,14 @@ class DMPInteractionPrimitive(_DMPSettings):
         self.n_steps_, self.dim_ = T, D
         self.gripper_ = gripper_schedule(demos)
         self.robot_mean_ = R.mean(axis=0)
+        # partial observation: the phase reference, the human roll-out and the human-to-robot regression
+        self.human_mean_ = H.mean(axis=0)
+        durs = [d.duration for d in demos]
+        self.human_duration_ = None if any(v is None for v in durs) else float(np.mean(durs))
+        self.human_start_velocity_ = np.gradient(H, 1.0 / (T - 1), axis=1, edge_order=2)[:, 0].mean(axis=0)
+        self._rmap_start = rmap[:, B1:]
+        self._prec_hh = np.linalg.inv(cov[:n_h, :n_h])
+        self._reg_rh = cov[n_h:, :n_h] @ self._prec_hh  # E[p_R | p_H] = μ_R + Σ_RH Σ_HH⁻¹ (p_H - μ_H)
         return self
 
     def robot_parameters(self, human) -> tuple[np.ndarray, np.ndarray]:
@@ -412,21 +428,80 @@ class DMPInteractionPrimitive(_DMPSettings):
             raise NotFittedError("DMPInteractionPrimitive: call fit(demos) before predict")
         return observation(human, "DMPInteractionPrimitive.predict: human", self.n_steps_, self.dim_)
 
-    def predict(self, human, known_frames: Mapping | None = None) -> Prediction:
+    #: It predicts from the first part of a human movement (``predict(..., phase=...)``).
+    supports_partial = True
+
+    def predict(self, human, known_frames: Mapping | None = None, *, phase: float | str | None = None,
+                sample_dt: float | None = None) -> Prediction:
         """Predict the robot's trajectory from the full human trajectory (T, D) in [m].
 
         ``known_frames`` is ignored (the method infers no frames). Returns a
         :class:`Prediction`: robot roll-out of the conditioned robot DMP
         (T, D), its exact per-step covariance (T, D, D) [m^2], ``frames = {}``,
         the training gripper schedule and ``info["robot_parameters"]``.
+
+        With ``phase`` (a fraction in (0, 1] or ``"auto"``, estimated by open-end DTW
+        against the training mean human movement, with velocities when ``sample_dt`` [s]
+        is given) ``human`` is the first part (n, D) of a movement: :meth:`predict_partial`.
         """
         optional_mapping(known_frames, "known_frames", "DMPInteractionPrimitive.predict")
+        if phase is not None:
+            return self.predict_partial(human, phase, sample_dt)
         y = self._check_human(human)
         ph = self._dmp.parameters(y).reshape(-1)
         pr = self._mu0 + self._gain @ (ph - self.mean_[: self._n_h])  # eq 2.20
         pr = pr.reshape(self.dim_, -1)
         robot = self._rmap_wg @ pr.T + self._start_traj
         return Prediction(robot, self._robot_cov.copy(), {}, self.gripper_.copy(), {"robot_parameters": pr})
+
+
+    def predict_partial(self, human, phase: float | str = "auto", sample_dt: float | None = None) -> Prediction:
+        """The robot's trajectory from the first part (n, D) of a human movement (thesis §7.1).
+
+        The prefix is resampled onto the first ``m = phase · (T - 1) + 1`` steps. The human's
+        roll-out is affine in its parameters, ``y_{1..m} = M_m p_H + c`` (``M_m`` the first m rows
+        of the roll-out map, ``c`` the start terms from the observed first sample and the
+        training start velocity), so the observed steps condition the joint Gaussian directly
+        (eq 2.20-2.21 on positions, noise σ² = ``obs_noise``), in information form:
+        ``Λ = Σ_HH⁻¹ + M_mᵀ M_m / σ²``, ``p_H|y = Λ⁻¹ (Σ_HH⁻¹ μ_H + M_mᵀ (y - c) / σ²)``, and the
+        robot's ``p_R|y = μ_R + Σ_RH Σ_HH⁻¹ (p_H|y - μ_H)`` with covariance
+        ``Σ_RR - Σ_RH Σ_HH⁻¹ Σ_HR + Σ_RH Σ_HH⁻¹ Λ⁻¹ Σ_HH⁻¹ Σ_HR``. ``info`` carries ``phase``,
+        ``phase_estimated``, ``n_observed`` and ``human`` (T, D), the whole human roll-out.
+        """
+        if not hasattr(self, "mean_"):
+            raise NotFittedError("DMPInteractionPrimitive: call fit(demos) before predict")
+        who = "DMPInteractionPrimitive.predict"
+        y = as_trajectory(human, f"{who}: human (partial)", dims=(self.dim_,), min_steps=2)
+        dt = None if sample_dt is None else positive_number(sample_dt, "sample_dt", who)
+        frac, estimated = self._partial_phase(y, phase, dt)
+        m = prefix_steps(frac, self.n_steps_)
+        obs = resample(y, m)
+        D, B1, n_h = self.dim_, self._rmap_wg.shape[1], self._n_h
+        Mm = self._rmap_wg[:m]
+        c = self._rmap_start[:m] @ np.stack([obs[0], self.human_start_velocity_])  # (m, D)
+        lam = self._prec_hh + np.kron(np.eye(D), Mm.T @ Mm) / self._sigma2
+        rhs = self._prec_hh @ self.mean_[:n_h] + ((obs - c).T @ Mm).reshape(-1) / self._sigma2
+        lam_inv = np.linalg.inv(lam)
+        p_h = lam_inv @ rhs
+        p_r = self.mean_[n_h:] + self._reg_rh @ (p_h - self.mean_[:n_h])
+        cov_r = self.cov_[n_h:, n_h:] - self._reg_rh @ self.cov_[:n_h, n_h:] + self._reg_rh @ lam_inv @ self._reg_rh.T
+        robot = self._rmap_wg @ p_r.reshape(D, B1).T + self._start_traj
+        start_h = self._rmap_start @ np.stack([obs[0], self.human_start_velocity_])
+        info = {"robot_parameters": p_r.reshape(D, B1), "phase": frac, "phase_estimated": estimated,
+                "n_observed": int(y.shape[0]), "human": self._rmap_wg @ p_h.reshape(D, B1).T + start_h}
+        return Prediction(robot, step_covariance(self._rmap_wg, 0.5 * (cov_r + cov_r.T)), {}, self.gripper_.copy(),
+                          info)
+
+    def _partial_phase(self, y: np.ndarray, phase, dt: float | None) -> tuple[float, bool]:
+        who = "DMPInteractionPrimitive.predict"
+        if isinstance(phase, str):
+            if phase != "auto":
+                raise ParameterError(f"{who}: phase must be None, 'auto' or a number in (0, 1], got {phase!r}")
+            return estimate_phase_with(y, self.human_mean_, dt, self.human_duration_), True
+        frac = positive_number(phase, "phase", who)
+        if frac > 1.0:
+            raise ParameterError(f"{who}: phase must lie in (0, 1], got {phase!r}")
+        return frac, False
 
 
 __all__ = ["DMP", "DMPInteractionPrimitive", "MIN_STEPS", "clear_rollout_cache", "derivative_matrix"]

@@ -119,4 +119,22 @@ def estimate_phase(partial: np.ndarray, reference: np.ndarray) -> float:
     return max(j, 1) / (T - 1)
 
 
-__all__ = ["VELOCITY_WEIGHT_S", "dtw_prefix_costs", "dtw_prefix_costs_with_velocity", "estimate_phase"]
+def prefix_steps(phase: float, steps: int) -> int:
+    """How many of a model's ``steps`` steps a movement observed up to ``phase`` covers (at least 2)."""
+    return max(2, min(steps, int(round(phase * (steps - 1))) + 1))
+
+
+def estimate_phase_with(partial: np.ndarray, reference: np.ndarray, sample_dt: float | None,
+                        duration: float | None) -> float:
+    """:func:`estimate_phase` on positions and, when ``sample_dt`` [s] and the reference's typical
+    ``duration`` [s] are known, velocities (:func:`dtw_prefix_costs_with_velocity`)."""
+    T = reference.shape[0]
+    if sample_dt is None or duration is None:
+        costs = dtw_prefix_costs(partial, reference)
+    else:
+        costs = dtw_prefix_costs_with_velocity(partial, reference, sample_dt, duration / (T - 1))
+    return max(int(np.argmin(costs)), 1) / (T - 1)
+
+
+__all__ = ["VELOCITY_WEIGHT_S", "dtw_prefix_costs", "dtw_prefix_costs_with_velocity", "estimate_phase",
+           "estimate_phase_with", "prefix_steps"]

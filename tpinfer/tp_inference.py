@@ -33,7 +33,7 @@ from tpinfer.errors import (
     UnknownFrameError,
 )
 from tpinfer.frames import Frame
-from tpinfer.phase import dtw_prefix_costs, dtw_prefix_costs_with_velocity
+from tpinfer.phase import dtw_prefix_costs, dtw_prefix_costs_with_velocity, prefix_steps
 from tpinfer.procrustes import ProcrustesResult, frame_quality, planar_axis_index, similarity_fit
 from tpinfer.reg_rule import ProcrustesOptions, RegChoice, choose_reg
 from tpinfer.retrieval import retrieve_arrays
@@ -81,11 +81,6 @@ class PartialObservation:
     sample_dt: float | None
     phase: float
     estimated: bool
-
-
-def prefix_steps(phase: float, steps: int) -> int:
-    """How many of the model's ``steps`` steps a movement observed up to ``phase`` covers (at least 2)."""
-    return max(2, min(steps, int(round(phase * (steps - 1))) + 1))
 
 
 def one_se_choice(scores: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
