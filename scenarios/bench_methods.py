@@ -186,6 +186,8 @@ def bench_methods(quick: bool = False) -> dict[str, float]:
         out["dmp_fit_cold_ms"] = median_ms(cold_fit, repeats=max(3, reps // 30))
         dmp = DMPInteractionPrimitive().fit(train)
         out["dmp_predict_ms"] = median_ms(lambda: dmp.predict(test.human), repeats=reps)
+        out["dmp_partial_predict_ms"] = median_ms(
+            lambda: dmp.predict(partial70, phase="auto", sample_dt=0.01), repeats=reps)
         out.update(bench_tp_gmm(quick))
     out.update(bench_tp_em(quick))
     return out
