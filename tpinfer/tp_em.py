@@ -381,6 +381,7 @@ class TPInferenceEM(TPInference):
                 m = max(2, self._open_end(partial, reference) + 1)
                 info["phase"] = (m - 1) / (self.steps_ - 1)
             human, reference = resample(partial.points, m), reference[:m]
+            info["matched_steps"] = m
         aligned, shift = dtw_align(human, reference, window)
         info["alignment"] = {"max_shift_steps": shift, "window_steps": window}
         return aligned, info
