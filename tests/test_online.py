@@ -37,14 +37,14 @@ def test_observe_07_starts_the_robot_early_and_finishes_sooner_without_contact()
 
 
 def test_a_method_without_partial_observation_gives_a_clear_failure():
-    r = protocol.run_episode("cuppile", 1, 2, "tp-gmm", "test2", 0, observe=0.7)
+    r = protocol.run_episode("cuppile", 1, 2, "mean", "test2", 0, observe=0.7)
     assert not r.success and r.failure == "method cannot predict from a partial observation (observe=0.7)"
     assert r.observe == 0.7
 
 
 def test_bound_method_partial_convention():
     train, test = protocol.episode_split(protocol.resolve_task("cuppile"), 1, 2, "test2", 0)
-    gmm = make_method("tp-gmm").fit(train)
+    gmm = make_method("mean").fit(train)
     assert not gmm.supports_partial
     with pytest.raises(PartialObservationError):
         gmm.predict_partial(test, test.human[:50], observe=0.5)
@@ -148,8 +148,8 @@ def test_cli_parses_observe_and_replan():
     assert e.observe == [0.5, 0.7, 1.0]
 
 
-@pytest.mark.parametrize("method", ["tp-planar", "tp-em"])
-def test_tp_methods_predict_the_whole_robot_movement_from_a_partial_one(method):
+@pytest.mark.parametrize("method,tol_m", [("tp-planar", 0.02), ("tp-em", 0.02), ("tp-gmm", 0.02), ("dmp", 0.06)])
+def test_methods_predict_the_whole_robot_movement_from_a_partial_one(method, tol_m):
     task = protocol.resolve_task("drink")
     train, test = protocol.episode_split(task, 1, 2, "test2", 0)
     bound = make_method(method, task).fit(train)
@@ -160,4 +160,5 @@ def test_tp_methods_predict_the_whole_robot_movement_from_a_partial_one(method):
     assert pred.robot.shape == test.robot.shape and pred.info["human"].shape == test.human.shape
     assert abs(pred.info["phase"] - 0.7) < 0.1 and pred.info["phase_estimated"]
     idx = int(task.task_point(test))
-    assert np.linalg.norm(pred.robot[idx] - test.robot[idx]) < 0.02  # measured ~4 mm (scripts/partial_accuracy.py)
+    # measured medians at 0.7 on Drink: TP 2.6-4.4 mm, DMP-IP 24 mm (scripts/partial_accuracy.py)
+    assert np.linalg.norm(pred.robot[idx] - test.robot[idx]) < tol_m

@@ -99,3 +99,23 @@ def test_the_angle_prior_is_the_training_angles_circular_spread():
     assert prior.yaw_var == pytest.approx(np.mean(np.array([0.1, 0.1, 0.0]) ** 2) + PRIOR_FLOOR_RAD ** 2)
     assert prior.yaw_cost(np.array([prior.yaw_mean + 0.1]))[0] == pytest.approx(0.01 / prior.yaw_var)
     assert Prior.from_frames(frames).yaw_mean is None and Prior.from_frames(frames).yaw_cost(np.zeros(3)).sum() == 0
+
+
+def test_tp_gmm_recovers_the_frame_that_generated_its_human_mean():
+    from tpinfer import TPGMM
+
+    rng = np.random.default_rng(0)
+    train = [demo(rng) for _ in range(8)]
+    model = TPGMM(planar_axis="z", n_components=4, random_state=0).fit(train)
+    true = {"human": Frame.from_yaw(0.2, [0.1, -0.1, 0.0]), "object": model.mean_frames_["object"]}
+    names = tuple(model.human_gmr_)
+    means = np.stack([model.human_gmr_[n][0] for n in names])
+    precs = np.stack([np.linalg.inv(model.human_gmr_[n][1]) for n in names])
+    from tpinfer.retrieval import retrieve_arrays
+
+    mean = retrieve_arrays(names, means, precs, true)[0]
+    pred = model.predict(mean[:141], {"human": true["human"], "robot": train[0].frames["robot"]}, phase=140 / 199)
+    assert np.linalg.norm(pred.frames["object"].b - true["object"].b) < 2e-3
+    assert pred.robot.shape == (model.steps_, 3) and pred.info["human"].shape == (model.steps_, 3)
+    with pytest.raises(ParameterError, match="phase"):
+        model.predict(mean[:50], phase="eventually")

@@ -56,8 +56,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tpinfer._validate import fraction, integer, observation, optional_mapping, positive_number
-from tpinfer.demonstration import Demonstration, Prediction, as_demo_list, check_demonstrations, gripper_schedule
+from tpinfer._validate import as_trajectory, fraction, integer, observation, optional_mapping, positive_number
+from tpinfer.demonstration import (
+    Demonstration,
+    Prediction,
+    as_demo_list,
+    check_demonstrations,
+    gripper_schedule,
+    resample,
+)
 from tpinfer.errors import (
     DegenerateInputError,
     NonFiniteError,
@@ -68,8 +75,11 @@ from tpinfer.errors import (
     UnknownFrameError,
 )
 from tpinfer.frames import Frame
+from tpinfer.phase import estimate_phase_with, prefix_steps
 from tpinfer.procrustes import planar_axis_index, procrustes_normalized
 from tpinfer.promp import as_generator
+from tpinfer.retrieval import retrieve_arrays
+from tpinfer.tp_partial import Prior, infer_partial_frames, mean_frame
 
 #: Candidate numbers of components when ``n_components`` is None (searched upwards; at most T/4).
 K_GRID = (2, 3, 4, 6, 8, 11, 16, 22, 32)
@@ -473,6 +483,12 @@ class TPGMM:
         self._frame_issues = _rotation_issues(demos, human_frames)
         self.gripper_ = gripper_schedule(demos, threshold=float(self.gripper_threshold))
         self.steps_, self.dim_ = T, D
+        # partial observation (tpinfer.tp_partial): the phase reference, the frames' starts and priors
+        self.human_mean_ = np.mean([d.human for d in demos], axis=0)
+        durs = [d.duration for d in demos]
+        self.human_duration_ = None if any(v is None for v in durs) else float(np.mean(durs))
+        self.mean_frames_ = {n: mean_frame([d.frames[n] for d in demos], self._axis) for n in self.human_gmr_}
+        self.frame_priors_ = {n: Prior.from_frames([d.frames[n] for d in demos], self._axis) for n in self.human_gmr_}
         return self
 
     def _store(self, res: EMResult, views: tuple[tuple[str, str], ...], floors: np.ndarray) -> None:
@@ -560,8 +576,45 @@ class TPGMM:
         cov = 0.5 * (cov + np.swapaxes(cov, -1, -2))
         return np.einsum("tij,tj->ti", cov, info), cov
 
-    def predict(self, human, known_frames: Mapping[str, Frame] | None = None) -> Prediction:
+    #: It predicts from the first part of a human movement (``predict(..., phase=...)``).
+    supports_partial = True
+
+    def _partial(self, human, known: dict[str, Frame], phase, sample_dt) -> tuple[dict[str, Frame], dict]:
+        """Frames from the first part of a movement (the human GMR Gaussians' product, as
+        :func:`tpinfer.tp_partial.infer_partial_frames`) and the partial-observation info."""
+        who = "TPGMM.predict"
+        y = as_trajectory(human, f"{who}: human (partial)", dims=(self.dim_,), min_steps=2)
+        dt = None if sample_dt is None else positive_number(sample_dt, "sample_dt", who)
+        if isinstance(phase, str):
+            if phase != "auto":
+                raise ParameterError(f"{who}: phase must be None, 'auto' or a number in (0, 1], got {phase!r}")
+            frac = estimate_phase_with(y, self.human_mean_, dt, self.human_duration_)
+        else:
+            frac = positive_number(phase, "phase", who)
+            if frac > 1.0:
+                raise ParameterError(f"{who}: phase must lie in (0, 1], got {phase!r}")
+        names = tuple(self.human_gmr_)
+        unknown = [n for n in names if n not in known]
+        for name in unknown:
+            if name in self._frame_issues:
+                raise NotARotationError(f"TPGMM: cannot infer frame {name!r}: {self._frame_issues[name]}")
+        means = np.stack([self.human_gmr_[n][0] for n in names])
+        precs = np.stack([np.linalg.inv(self.human_gmr_[n][1]) for n in names])
+        start = {n: known.get(n, self.mean_frames_[n]) for n in names}
+        obs = resample(y, prefix_steps(frac, self.steps_))
+        frames, _, trace = infer_partial_frames(names, means, precs, obs, start, unknown, scaling=False,
+                                                reflection=False, axis=self._axis, priors=self.frame_priors_)
+        info = {"phase": frac, "phase_estimated": isinstance(phase, str), "n_observed": int(y.shape[0]),
+                "partial": trace.as_info(), "human": retrieve_arrays(names, means, precs, frames)[0]}
+        return frames, info
+
+    def predict(self, human, known_frames: Mapping[str, Frame] | None = None, *,
+                phase: float | str | None = None, sample_dt: float | None = None) -> Prediction:
         """Infer the frames of ``human`` (T, D) and retrieve the robot's movement.
+
+        With ``phase`` (a fraction in (0, 1] or ``"auto"``) ``human`` is the first part (n, D) of a
+        movement: the frames are those that make its steps most likely under the human GMR's
+        product of Gaussians (:mod:`tpinfer.tp_partial`, as :class:`tpinfer.TPInference`).
 
         Returns:
             :class:`Prediction`: ``robot`` (T, D) and ``robot_cov`` (T, D, D) in the
@@ -570,9 +623,13 @@ class TPGMM:
             "inferred": (names...), "n_components": K}``.
         """
         self._require_fitted()
-        h = observation(human, "TPGMM: human", self.steps_, self.dim_)
         known = self._check_known(known_frames)
-        frames, residuals = self._infer(h, known)
+        extra: dict = {}
+        if phase is None:
+            frames, residuals = self._infer(observation(human, "TPGMM: human", self.steps_, self.dim_), known)
+        else:
+            frames, extra = self._partial(human, known, phase, sample_dt)
+            residuals = {}
         for name in self.robot_gmr_:
             if name in frames:
                 continue
@@ -585,7 +642,7 @@ class TPGMM:
         mean, cov = self._retrieve(frames)
         return Prediction(robot=mean, robot_cov=cov, frames=frames, gripper=self.gripper_.copy(),
                           info={"residuals": residuals, "inferred": tuple(residuals),
-                                "n_components": self.n_components_})
+                                "n_components": self.n_components_, **extra})
 
 
 def _rotation_issues(demos: Sequence[Demonstration], names: Sequence[str]) -> dict[str, str]:
