@@ -93,6 +93,8 @@ def bench_tp_gmm(quick: bool = False) -> dict[str, float]:
         "tp_gmm_fit_fixed_k_ms": median_ms(lambda: TPGMM(planar_axis="z", n_components=k).fit(demos),
                                            repeats=3 if quick else 10, warmup=1),
         "tp_gmm_predict_ms": median_ms(lambda: model.predict(test.human, known_frames=known), repeats=reps),
+        "tp_gmm_partial_predict_ms": median_ms(  # the first 70 %, phase estimated
+            lambda: model.predict(test.human[:140], known_frames=known, phase="auto"), repeats=reps),
         "tp_gmm_k": float(k),
     }
 
