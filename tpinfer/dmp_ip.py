@@ -77,7 +77,7 @@ from tpinfer.demonstration import (
 )
 from tpinfer.errors import NotFittedError, ParameterError, ShapeError
 from tpinfer.gaussians import condition_gaussian
-from tpinfer.phase import estimate_phase_with, prefix_steps
+from tpinfer.phase import partial_observation, prefix_steps
 
 #: Fewest samples a DMP can be fitted to: eq 2.17 takes second-order finite differences.
 MIN_STEPS = 3
@@ -470,10 +470,8 @@ class DMPInteractionPrimitive(_DMPSettings):
         """
         if not hasattr(self, "mean_"):
             raise NotFittedError("DMPInteractionPrimitive: call fit(demos) before predict")
-        who = "DMPInteractionPrimitive.predict"
-        y = as_trajectory(human, f"{who}: human (partial)", dims=(self.dim_,), min_steps=2)
-        dt = None if sample_dt is None else positive_number(sample_dt, "sample_dt", who)
-        frac, estimated = self._partial_phase(y, phase, dt)
+        y, _, frac, estimated = partial_observation(human, phase, sample_dt, self.human_mean_, self.human_duration_,
+                                                    "DMPInteractionPrimitive.predict")
         m = prefix_steps(frac, self.n_steps_)
         obs = resample(y, m)
         D, B1, n_h = self.dim_, self._rmap_wg.shape[1], self._n_h
@@ -491,17 +489,6 @@ class DMPInteractionPrimitive(_DMPSettings):
                 "n_observed": int(y.shape[0]), "human": self._rmap_wg @ p_h.reshape(D, B1).T + start_h}
         return Prediction(robot, step_covariance(self._rmap_wg, 0.5 * (cov_r + cov_r.T)), {}, self.gripper_.copy(),
                           info)
-
-    def _partial_phase(self, y: np.ndarray, phase, dt: float | None) -> tuple[float, bool]:
-        who = "DMPInteractionPrimitive.predict"
-        if isinstance(phase, str):
-            if phase != "auto":
-                raise ParameterError(f"{who}: phase must be None, 'auto' or a number in (0, 1], got {phase!r}")
-            return estimate_phase_with(y, self.human_mean_, dt, self.human_duration_), True
-        frac = positive_number(phase, "phase", who)
-        if frac > 1.0:
-            raise ParameterError(f"{who}: phase must lie in (0, 1], got {phase!r}")
-        return frac, False
 
 
 __all__ = ["DMP", "DMPInteractionPrimitive", "MIN_STEPS", "clear_rollout_cache", "derivative_matrix"]

@@ -38,8 +38,8 @@ from __future__ import annotations
 import numpy as np
 from dtaidistance import dtw_ndim
 
-from tpinfer._validate import as_trajectory
-from tpinfer.errors import ShapeError
+from tpinfer._validate import as_trajectory, positive_number
+from tpinfer.errors import ParameterError, ShapeError
 
 
 def dtw_prefix_costs(partial: np.ndarray, reference: np.ndarray) -> np.ndarray:
@@ -136,5 +136,30 @@ def estimate_phase_with(partial: np.ndarray, reference: np.ndarray, sample_dt: f
     return max(int(np.argmin(costs)), 1) / (T - 1)
 
 
+def partial_observation(human, phase, sample_dt, reference: np.ndarray, duration: float | None, who: str
+                        ) -> tuple[np.ndarray, float | None, float, bool]:
+    """The checked first part of a movement given to a model's ``predict(..., phase=...)``.
+
+    Args:
+        human: (n, D) the observed part, n >= 2, D the reference's.
+        phase: a fraction in (0, 1], or ``"auto"``: :func:`estimate_phase_with` against ``reference``.
+        sample_dt: the observation's sample period in [s], or None.
+        reference: (T, D) the model's mean human movement; duration: its typical duration [s] or None.
+        who: the caller, for the error messages.
+    Returns:
+        (points (n, D), sample_dt or None, phase, whether it was estimated).
+    """
+    y = as_trajectory(human, f"{who}: human (partial)", dims=(reference.shape[1],), min_steps=2)
+    dt = None if sample_dt is None else positive_number(sample_dt, "sample_dt", who)
+    if isinstance(phase, str):
+        if phase != "auto":
+            raise ParameterError(f"{who}: phase must be None, 'auto' or a number in (0, 1], got {phase!r}")
+        return y, dt, estimate_phase_with(y, reference, dt, duration), True
+    frac = positive_number(phase, "phase", who)
+    if frac > 1.0:
+        raise ParameterError(f"{who}: phase must lie in (0, 1], got {phase!r}")
+    return y, dt, frac, False
+
+
 __all__ = ["VELOCITY_WEIGHT_S", "dtw_prefix_costs", "dtw_prefix_costs_with_velocity", "estimate_phase",
-           "estimate_phase_with", "prefix_steps"]
+           "estimate_phase_with", "partial_observation", "prefix_steps"]

@@ -50,7 +50,7 @@ from dtaidistance import dtw_ndim
 from tpinfer.demonstration import resample
 from tpinfer.errors import ParameterError
 from tpinfer.frames import Frame
-from tpinfer.phase import dtw_prefix_costs, dtw_prefix_costs_with_velocity
+from tpinfer.phase import estimate_phase_with, prefix_steps
 from tpinfer.procrustes import ProcrustesResult, mirror_matrix, plane_singular_values
 from tpinfer.task_driven import THESIS_REG
 from tpinfer.tp_inference import PartialObservation, TPInference
@@ -378,22 +378,14 @@ class TPInferenceEM(TPInference):
         if partial is not None:
             m = human.shape[0]
             if partial.estimated:
-                m = max(2, self._open_end(partial, reference) + 1)
+                m = prefix_steps(estimate_phase_with(partial.points, reference, partial.sample_dt,
+                                                     self.human_duration_), self.steps_)
                 info["phase"] = (m - 1) / (self.steps_ - 1)
             human, reference = resample(partial.points, m), reference[:m]
             info["matched_steps"] = m
         aligned, shift = dtw_align(human, reference, window)
         info["alignment"] = {"max_shift_steps": shift, "window_steps": window}
         return aligned, info
-
-    def _open_end(self, partial: PartialObservation, reference: np.ndarray) -> int:
-        """The reference step where the cheapest open-end alignment of the observed points ends."""
-        ref_dt = None if self.human_duration_ is None else self.human_duration_ / (self.steps_ - 1)
-        if partial.sample_dt is None or ref_dt is None:
-            costs = dtw_prefix_costs(partial.points, reference)
-        else:
-            costs = dtw_prefix_costs_with_velocity(partial.points, reference, partial.sample_dt, ref_dt)
-        return max(int(np.argmin(costs)), 1)
 
     def match_frame(self, f: int, target: np.ndarray) -> tuple[ProcrustesResult, dict]:
         """The thesis' match of frame ``f`` to ``target`` (m, D), refined by EM re-weighting (:func:`em_match`)."""

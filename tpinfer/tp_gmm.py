@@ -56,7 +56,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tpinfer._validate import as_trajectory, fraction, integer, observation, optional_mapping, positive_number
+from tpinfer._validate import fraction, integer, observation, optional_mapping, positive_number
 from tpinfer.demonstration import (
     Demonstration,
     Prediction,
@@ -75,7 +75,7 @@ from tpinfer.errors import (
     UnknownFrameError,
 )
 from tpinfer.frames import Frame
-from tpinfer.phase import estimate_phase_with, prefix_steps
+from tpinfer.phase import partial_observation, prefix_steps
 from tpinfer.procrustes import planar_axis_index, procrustes_normalized
 from tpinfer.promp import as_generator
 from tpinfer.retrieval import retrieve_arrays
@@ -508,12 +508,13 @@ class TPGMM:
         phase = np.linspace(0.0, 1.0, T)
         out = slice(1, None)
         self.human_gmr_, self.robot_gmr_ = {}, {}
-        self._human_weights, self._robot_prec = {}, {}
+        self._human_weights, self._robot_prec, self._human_prec = {}, {}, {}
         for part, name in self.views_:
             mean, cov = gmr(self.priors_, self.means_[part, name], self.covs_[part, name], out, phase)
             if part == "human":
                 self.human_gmr_[name] = (mean, cov)
                 self._human_weights[name] = procrustes_weights(cov)
+                self._human_prec[name] = np.linalg.inv(cov)  # the partial-observation likelihood
             else:
                 self.robot_gmr_[name] = (mean, cov)
                 prec = np.linalg.inv(cov)
@@ -582,29 +583,20 @@ class TPGMM:
     def _partial(self, human, known: dict[str, Frame], phase, sample_dt) -> tuple[dict[str, Frame], dict]:
         """Frames from the first part of a movement (the human GMR Gaussians' product, as
         :func:`tpinfer.tp_partial.infer_partial_frames`) and the partial-observation info."""
-        who = "TPGMM.predict"
-        y = as_trajectory(human, f"{who}: human (partial)", dims=(self.dim_,), min_steps=2)
-        dt = None if sample_dt is None else positive_number(sample_dt, "sample_dt", who)
-        if isinstance(phase, str):
-            if phase != "auto":
-                raise ParameterError(f"{who}: phase must be None, 'auto' or a number in (0, 1], got {phase!r}")
-            frac = estimate_phase_with(y, self.human_mean_, dt, self.human_duration_)
-        else:
-            frac = positive_number(phase, "phase", who)
-            if frac > 1.0:
-                raise ParameterError(f"{who}: phase must lie in (0, 1], got {phase!r}")
+        y, _, frac, estimated = partial_observation(human, phase, sample_dt, self.human_mean_, self.human_duration_,
+                                                    "TPGMM.predict")
         names = tuple(self.human_gmr_)
         unknown = [n for n in names if n not in known]
         for name in unknown:
             if name in self._frame_issues:
                 raise NotARotationError(f"TPGMM: cannot infer frame {name!r}: {self._frame_issues[name]}")
         means = np.stack([self.human_gmr_[n][0] for n in names])
-        precs = np.stack([np.linalg.inv(self.human_gmr_[n][1]) for n in names])
+        precs = np.stack([self._human_prec[n] for n in names])
         start = {n: known.get(n, self.mean_frames_[n]) for n in names}
         obs = resample(y, prefix_steps(frac, self.steps_))
         frames, _, trace = infer_partial_frames(names, means, precs, obs, start, unknown, scaling=False,
                                                 reflection=False, axis=self._axis, priors=self.frame_priors_)
-        info = {"phase": frac, "phase_estimated": isinstance(phase, str), "n_observed": int(y.shape[0]),
+        info = {"phase": frac, "phase_estimated": estimated, "n_observed": int(y.shape[0]),
                 "partial": trace.as_info(), "human": retrieve_arrays(names, means, precs, frames)[0]}
         return frames, info
 

@@ -33,7 +33,7 @@ from tpinfer.errors import (
     UnknownFrameError,
 )
 from tpinfer.frames import Frame
-from tpinfer.phase import dtw_prefix_costs, dtw_prefix_costs_with_velocity, prefix_steps
+from tpinfer.phase import estimate_phase_with, partial_observation, prefix_steps
 from tpinfer.procrustes import ProcrustesResult, frame_quality, planar_axis_index, similarity_fit
 from tpinfer.reg_rule import ProcrustesOptions, RegChoice, choose_reg
 from tpinfer.retrieval import retrieve_arrays
@@ -596,35 +596,20 @@ class TPInference:
 
     def _observe_partial(self, human, phase, sample_dt) -> PartialObservation:
         """The checked first part of a movement and its phase (given or estimated)."""
-        y = as_trajectory(human, "TPInference: human (partial)", dims=(self.dim_,), min_steps=2)
-        dt = None if sample_dt is None else positive_number(sample_dt, "sample_dt", "TPInference.predict")
-        if isinstance(phase, str):
-            if phase != AUTO:
-                raise ParameterError(f"TPInference.predict: phase must be None, 'auto' or a number in (0, 1], "
-                                     f"got {phase!r}")
-            return PartialObservation(y, dt, self.estimate_phase(y, sample_dt=dt), True)
-        frac = positive_number(phase, "phase", "TPInference.predict")
-        if frac > 1.0:
-            raise ParameterError(f"TPInference.predict: phase must lie in (0, 1], got {phase!r}")
-        return PartialObservation(y, dt, frac, False)
+        return PartialObservation(*partial_observation(human, phase, sample_dt, self.human_mean_,
+                                                       self.human_duration_, "TPInference.predict"))
 
     def estimate_phase(self, human_partial, *, sample_dt: float | None = None) -> float:
         """Fraction of the movement covered by ``human_partial`` (n, D), by open-end DTW (§4.2.2).
 
         The reference is the training demonstrations' mean human movement (``human_mean_``);
         with ``sample_dt`` [s] and known training durations the DTW compares positions and
-        velocities (:func:`tpinfer.phase.dtw_prefix_costs_with_velocity`, the reference's
-        period ``human_duration_ / (T - 1)``).
+        velocities (:func:`tpinfer.phase.estimate_phase_with`).
         """
         self._require_fitted()
         y = as_trajectory(human_partial, "TPInference.estimate_phase: human", dims=(self.dim_,), min_steps=2)
-        ref_dt = None if self.human_duration_ is None else self.human_duration_ / (self.steps_ - 1)
-        if sample_dt is None or ref_dt is None:
-            costs = dtw_prefix_costs(y, self.human_mean_)
-        else:
-            dt = positive_number(sample_dt, "sample_dt", "TPInference.estimate_phase")
-            costs = dtw_prefix_costs_with_velocity(y, self.human_mean_, dt, ref_dt)
-        return max(int(np.argmin(costs)), 1) / (self.steps_ - 1)
+        dt = None if sample_dt is None else positive_number(sample_dt, "sample_dt", "TPInference.estimate_phase")
+        return estimate_phase_with(y, self.human_mean_, dt, self.human_duration_)
 
 
 __all__ = ["AUTO", "PartialObservation", "SimilarityChoice", "TPInference", "one_se_choice", "prefix_steps", "retrieve"]
