@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from tpinfer.small_linalg import inv_sym, matmul, matvec
+from tpinfer.small_linalg import inv_sym, inv_sym_cf, matmul, matmul_cf, matvec, matvec_cf
 
 
 @pytest.mark.parametrize("D", [2, 3, 4])
@@ -32,3 +32,16 @@ def test_matmul_broadcasts_like_matmul():
     assert np.allclose(matmul(A, B), A @ B)
     A2, B2 = rng.normal(size=(5, 2, 2)), rng.normal(size=(5, 2, 2))
     assert np.allclose(matmul(A2, B2), A2 @ B2) and np.allclose(matvec(A2, B2[:, 0]), (A2 @ B2[:, 0, :, None])[..., 0])
+
+
+def test_component_first_forms_give_the_same_numbers_bit_for_bit():
+    rng = np.random.default_rng(2)
+    A, B, v = rng.normal(size=(6, 11, 3, 3)), rng.normal(size=(6, 11, 3, 3)), rng.normal(size=(6, 11, 3))
+    S = A @ np.swapaxes(A, -1, -2) + 0.1 * np.eye(3)
+
+    def cf(X):  # (..., 3, 3) -> (3, 3, ...)
+        return np.moveaxis(X, (-2, -1), (0, 1))
+
+    assert np.array_equal(cf(matmul(A, B)), matmul_cf(cf(A), cf(B)))
+    assert np.array_equal(np.moveaxis(matvec(A, v), -1, 0), matvec_cf(cf(A), np.moveaxis(v, -1, 0)))
+    assert np.array_equal(cf(inv_sym(S)), inv_sym_cf(cf(S)))

@@ -10,6 +10,14 @@ up to a condition number of 1e6 the adjugate agrees with ``numpy.linalg.inv``
 to a relative 1e-8 (tests/test_small_linalg.py); D > 3 goes to numpy. Used by
 the partial-observation search only: the full-observation retrieval keeps
 LAPACK, so its results stay bit for bit.
+
+**Component-first stacks** (``*_cf``): a stack of 3 x 3 matrices stored as
+(3, 3, ...) and of vectors as (3, ...), the stack's own axes last. Each
+element-wise operation then runs over one long contiguous inner loop instead
+of a loop of length 3, about 3 times faster on the partial-observation search's
+stacks of 24 x 35 matrices. They do the same operations in the same order as
+:func:`inv_sym`, :func:`matmul` and :func:`matvec`, so they give the same
+numbers bit for bit (tests/test_small_linalg.py).
 """
 
 from __future__ import annotations
@@ -63,4 +71,36 @@ def matmul(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     return out
 
 
-__all__ = ["inv_sym", "matmul", "matvec"]
+def inv_sym_cf(P: np.ndarray) -> np.ndarray:
+    """:func:`inv_sym` of a component-first stack (3, 3, ...) of symmetric matrices (upper triangle read)."""
+    a, b, c = P[0, 0], P[0, 1], P[0, 2]
+    d, e, f = P[1, 1], P[1, 2], P[2, 2]
+    A, B, C = d * f - e * e, c * e - b * f, b * e - c * d
+    Dd, E, F = a * f - c * c, b * c - a * e, a * d - b * b
+    det = a * A + b * B + c * C
+    out = np.empty(P.shape)
+    r = 1.0 / det
+    out[0, 0], out[1, 1], out[2, 2] = A * r, Dd * r, F * r
+    out[0, 1] = out[1, 0] = B * r
+    out[0, 2] = out[2, 0] = C * r
+    out[1, 2] = out[2, 1] = E * r
+    return out
+
+
+def matvec_cf(M: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """:func:`matvec` of component-first stacks: ``M`` (3, 3, ...) times ``v`` (3, ...), broadcast."""
+    out = M[:, 0] * v[0]
+    out += M[:, 1] * v[1]
+    out += M[:, 2] * v[2]
+    return out
+
+
+def matmul_cf(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """:func:`matmul` of component-first stacks (3, 3, ...), broadcast."""
+    out = A[:, 0, None] * B[None, 0]
+    out += A[:, 1, None] * B[None, 1]
+    out += A[:, 2, None] * B[None, 2]
+    return out
+
+
+__all__ = ["inv_sym", "inv_sym_cf", "matmul", "matmul_cf", "matvec", "matvec_cf"]

@@ -68,7 +68,7 @@ import numpy as np
 
 from tpinfer.frames import Frame
 from tpinfer.procrustes import ProcrustesResult
-from tpinfer.small_linalg import inv_sym, matmul, matvec
+from tpinfer.small_linalg import inv_sym_cf, matmul_cf, matvec, matvec_cf
 
 
 @dataclass(frozen=True)
@@ -227,50 +227,93 @@ YAW_LEVELS = ((24, math.pi), (7, math.pi / 24), (7, math.pi / 144))
 LEVEL_STEPS = (35, 50, 70)
 
 
-def _turned(prec: np.ndarray, mean: np.ndarray, thetas: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
-    """``R P Rᵀ`` (K, m, 3, 3) and ``R m`` (K, m, 3) for the K rotations by ``thetas`` about ``axis``,
-    element-wise (the double-angle form of the congruence)."""
+@dataclass(frozen=True)
+class _YawData:
+    """The observed steps of one planar frame's yaw search, component-first (:mod:`tpinfer.small_linalg`).
+
+    ``y`` (3, m) the observed points; ``mean`` (3, m) the frame's local means; ``P_o`` (3, 3, m)
+    and ``h_o`` (3, m) the other frames' world precision and information; ``loc`` the local
+    precision's entries the rotation about ``axis`` mixes (:meth:`of`).
+    """
+
+    axis: int
+    y: np.ndarray
+    mean: np.ndarray
+    P_o: np.ndarray
+    h_o: np.ndarray
+    loc: tuple[np.ndarray, ...]
+
+    @classmethod
+    def of(cls, y: np.ndarray, mean: np.ndarray, prec: np.ndarray, P_o: np.ndarray, h_o: np.ndarray,
+           axis: int) -> _YawData:
+        i, j = [k for k in range(3) if k != axis]
+        pii, pjj = prec[:, i, i], prec[:, j, j]
+        loc = (0.5 * (pii + pjj), 0.5 * (pii - pjj), prec[:, i, j], prec[:, i, axis], prec[:, j, axis],
+               prec[:, axis, axis])
+        return cls(axis, y.T, mean.T, P_o.transpose(1, 2, 0), h_o.T, loc)
+
+    @property
+    def steps(self) -> int:
+        return self.y.shape[1]
+
+    def every(self, stride: int) -> _YawData:
+        """Every ``stride``-th step."""
+        if stride == 1:
+            return self
+        sl = slice(None, None, stride)
+        return _YawData(self.axis, self.y[:, sl], self.mean[:, sl], self.P_o[..., sl], self.h_o[:, sl],
+                        tuple(v[sl] for v in self.loc))
+
+
+def _turned(data: _YawData, thetas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``R P Rᵀ`` (3, 3, K, m) and ``R m`` (3, K, m) for the K rotations by ``thetas`` about the axis,
+    element-wise (the double-angle form of the congruence), component-first."""
+    axis = data.axis
     i, j = [k for k in range(3) if k != axis]
     c, s = np.cos(thetas)[:, None], np.sin(thetas)[:, None]
     c2, s2 = np.cos(2.0 * thetas)[:, None], np.sin(2.0 * thetas)[:, None]
-    pii, pjj, pij = prec[None, :, i, i], prec[None, :, j, j], prec[None, :, i, j]
-    pia, pja = prec[None, :, i, axis], prec[None, :, j, axis]
-    half_sum, half_diff = 0.5 * (pii + pjj), 0.5 * (pii - pjj)
-    K, m = thetas.shape[0], prec.shape[0]
-    P = np.empty((K, m, 3, 3))
-    P[..., i, i] = half_sum + half_diff * c2 - pij * s2
-    P[..., j, j] = half_sum - half_diff * c2 + pij * s2
-    P[..., i, j] = P[..., j, i] = half_diff * s2 + pij * c2
-    P[..., i, axis] = P[..., axis, i] = c * pia - s * pja
-    P[..., j, axis] = P[..., axis, j] = s * pia + c * pja
-    P[..., axis, axis] = prec[None, :, axis, axis]
-    Rm = np.empty((K, m, 3))
-    Rm[..., i] = c * mean[None, :, i] - s * mean[None, :, j]
-    Rm[..., j] = s * mean[None, :, i] + c * mean[None, :, j]
-    Rm[..., axis] = mean[None, :, axis]
+    half_sum, half_diff, pij, pia, pja, paa = data.loc
+    K, m = thetas.shape[0], data.steps
+    P = np.empty((3, 3, K, m))
+    P[i, i] = half_sum + half_diff * c2 - pij * s2
+    P[j, j] = half_sum - half_diff * c2 + pij * s2
+    P[i, j] = P[j, i] = half_diff * s2 + pij * c2
+    P[i, axis] = P[axis, i] = c * pia - s * pja
+    P[j, axis] = P[axis, j] = s * pia + c * pja
+    P[axis, axis] = paa
+    mi, mj = data.mean[i], data.mean[j]
+    Rm = np.empty((3, K, m))
+    Rm[i] = c * mi - s * mj
+    Rm[j] = s * mi + c * mj
+    Rm[axis] = data.mean[axis]
     return P, Rm
 
 
-def _yaw_costs(thetas: np.ndarray, y: np.ndarray, mean: np.ndarray, prec: np.ndarray, P_o: np.ndarray,
-               h_o: np.ndarray, axis: int, prior: Prior | None = None, weight: float = 1.0
+def _step_sum(X: np.ndarray) -> np.ndarray:
+    """The sum over the last axis (the steps), one step after the other (as a reduction over a
+    non-contiguous axis sums), so that the result does not depend on the stack's layout."""
+    return X.cumsum(axis=-1)[..., -1]
+
+
+def _yaw_costs(thetas: np.ndarray, data: _YawData, prior: Prior | None = None, weight: float = 1.0
                ) -> tuple[np.ndarray, np.ndarray]:
     """Mahalanobis cost ``min_b Σ_t (y_t - μ_t)ᵀ P_t (y_t - μ_t)`` and the minimising origin, per yaw.
 
-    For a rotation ``R`` (about ``axis``) of the unknown frame, ``P_f = R P Rᵀ``, ``P_t = P_o + P_f``,
+    For a rotation ``R`` (about the axis) of the unknown frame, ``P_f = R P Rᵀ``, ``P_t = P_o + P_f``,
     ``g_t = P_t y_t - h_o - P_f R m_t``; the cost is ``Σ (g - P_f b)ᵀ P_t⁻¹ (g - P_f b)``, least at
     ``b = (Σ W)⁻¹ Σ P_f P_t⁻¹ g`` with ``W = P_f P_t⁻¹ P_f``. With a ``prior`` on the origin
     (:class:`Prior`) its term ``(b - μ_b)ᵀ Λ (b - μ_b)`` is added and ``b = (Σ W + Λ)⁻¹ (Σ P_f P_t⁻¹ g + Λ μ_b)``;
     ``weight`` scales the data terms (a level that reads every k-th step weighs them k times).
-    Vectorised over the K angles. Returns costs (K,) and origins (K, D).
+    Vectorised over the K angles and the steps of ``data``. Returns costs (K,) and origins (K, D).
     """
-    P_f, Rm = _turned(prec, mean, thetas, axis)
-    P_t = P_f + P_o[None]
-    g = matvec(P_t, y[None]) - h_o[None] - matvec(P_f, Rm)
-    S = inv_sym(P_t)
-    FS = matmul(P_f, S)  # P_f P_t⁻¹
-    W = weight * matmul(FS, P_f).sum(axis=1)
-    v = weight * matvec(FS, g).sum(axis=1)
-    gsg = weight * (g * matvec(S, g)).sum(axis=(1, 2))
+    P_f, Rm = _turned(data, thetas)
+    P_t = P_f + data.P_o[:, :, None]
+    g = matvec_cf(P_t, data.y[:, None]) - data.h_o[:, None] - matvec_cf(P_f, Rm)
+    S = inv_sym_cf(P_t)
+    FS = matmul_cf(P_f, S)  # P_f P_t⁻¹
+    W = weight * _step_sum(matmul_cf(FS, P_f)).transpose(2, 0, 1)  # (K, 3, 3)
+    v = weight * _step_sum(matvec_cf(FS, g)).T
+    gsg = weight * np.ascontiguousarray((g * matvec_cf(S, g)).transpose(1, 2, 0)).sum(axis=(1, 2))
     if prior is None:
         b = np.linalg.solve(W, v[..., None])[..., 0]
         return gsg - (b * v).sum(axis=1), b
@@ -298,15 +341,14 @@ def _yaw_search(y: np.ndarray, mean: np.ndarray, prec: np.ndarray, P_o: np.ndarr
     """
     best = theta0
     m = y.shape[0]
+    data = _YawData.of(y, mean, prec, P_o, h_o, axis)
     for (n, half), steps in zip(YAW_LEVELS, LEVEL_STEPS, strict=True):
         thetas = best + np.linspace(-half, half, n, endpoint=half < math.pi)
         stride = max(1, m // steps)
-        sl = slice(None, None, stride)
-        costs, _ = _yaw_costs(thetas, y[sl], mean[sl], prec[sl], P_o[sl], h_o[sl], axis, prior,
-                              m / len(range(0, m, stride)))
+        costs, _ = _yaw_costs(thetas, data.every(stride), prior, m / len(range(0, m, stride)))
         k = int(np.argmin(costs))
         best = float(thetas[k]) if half >= math.pi else _parabola_vertex(thetas, costs, k)
-    cost, b = _yaw_costs(np.array([best]), y, mean, prec, P_o, h_o, axis, prior)
+    cost, b = _yaw_costs(np.array([best]), data, prior)
     return best, b[0], float(cost[0])
 
 
