@@ -169,6 +169,11 @@ register_method("tp-gmm", _tp_gmm, color="tab:pink",
 register_method("tp-em", _tp("tp-em", cls="TPInferenceEM", planar_axis="z", reg="auto"), color="tab:brown",
                 help="TP-inference with EM re-weighting and DTW time alignment (thesis 7.1); yaw-only frames, "
                      "lambda chosen in fit by leave-one-out")
+register_method("tp-ml", _tp("tp-ml", cls="TPInferenceEM", planar_axis="z", reg="auto", frame_fit="likelihood"),
+                color="tab:red",
+                help="tp-em's DTW time alignment, then the frames of maximum likelihood under the human model's "
+                     "product of Gaussians (all steps, a global yaw search, priors from the training frames) "
+                     "instead of the thesis' match; yaw-only frames, lambda chosen in fit by leave-one-out")
 register_method("tp-planar-true", _tp("tp-planar-true", planar_axis="z", reg="auto"), color="tab:gray",
                 true_frames=True,
                 help="a ceiling, not a method: tp-planar given the test demonstration's true task frames "

@@ -35,6 +35,16 @@ axis the exact maximiser among rotations about that axis), then
 (generalised EM). The start is the thesis' match (all ``r_t = 1``,
 ``κ = residual / D``); iterations stop when the frame moves less than ``tol_m``
 [m] and ``tol_rad`` [rad] (bounded by ``max_iter``).
+
+**Maximum-likelihood frames** (``frame_fit="likelihood"``, registered as ``tp-ml``):
+after the same alignment, the frames are those that make the aligned movement most
+likely under the human model's product of Gaussians (:mod:`tpinfer.tp_partial`, all
+T steps), not the EM-refined match of each frame's own local means. Where that
+matters (measured without physics, Test 2, development seeds 0-2, 135 episodes
+per task, ``python scripts/partial_accuracy.py --tasks tower,drink --methods tp-em,tp-ml --observe 1.0 --seeds 0,1,2``): on Tower, whose two cup frames the
+match turns by 10-44° in 36 of 135 episodes, the median task-point error falls from
+5.2 to 3.1 mm; on Drink, where the match's eq 3.2 weights single out the few pouring
+steps, it rises from 1.1 to 3.2 mm.
 """
 
 from __future__ import annotations

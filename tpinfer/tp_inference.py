@@ -65,6 +65,10 @@ class SimilarityChoice:
     se: np.ndarray
 
 
+#: The frame estimators of ``TPInference(frame_fit=...)``: the thesis' match and the likelihood.
+FRAME_FITS = ("match", "likelihood")
+
+
 @dataclass(frozen=True)
 class PartialObservation:
     """The first part of a human movement given to ``predict(..., phase=...)`` (thesis §7.1).
@@ -197,6 +201,14 @@ class TPInference:
             ``planar_axis`` only as ``"auto"`` (a mirror through a plane holding the axis).
             ``"auto"``: chosen in :meth:`fit` like ``scaling``.
         planar_axis: "x"/"y"/"z" (D = 3): inferred rotations about that axis only.
+        frame_fit: how a whole movement's unknown frames are inferred. ``"match"``
+            (default, the thesis §3.3): each frame's eq 3.2 weighted local means matched to
+            the movement by weighted Procrustes. ``"likelihood"``: the frames that make the
+            movement most likely under the human model's product of Gaussians (eq 3.3-3.6;
+            :func:`tpinfer.tp_partial.infer_partial_frames` on all T steps, the estimator of a
+            partial observation, below), which the thesis' match approximates frame by frame.
+            λ (``reg="auto"``) is chosen with the match (:mod:`tpinfer.reg_rule`), ``"auto"``
+            Procrustes settings with the estimator given. ``info["likelihood"]`` holds its trace.
 
     **Scaling and mirror by evidence.** With ``scaling`` and/or ``reflection`` set to
     ``"auto"``, λ is resolved first (with the rigid fit), then every candidate setting
@@ -256,6 +268,7 @@ class TPInference:
         reg_weights: float | str | None = None,
         reg_product: float | str | None = None,
         loo_known: Sequence[str] = ("human", "robot"),
+        frame_fit: str = "match",
     ) -> None:
         self.human_frames = human_frames
         self.robot_frames = robot_frames
@@ -268,6 +281,7 @@ class TPInference:
         self.reg_weights = reg_weights
         self.reg_product = reg_product
         self.loo_known = loo_known
+        self.frame_fit = frame_fit
 
     # ------------------------------------------------------------------ fit
     def _check_frame_params(self) -> None:
@@ -287,6 +301,9 @@ class TPInference:
             raise ParameterError("TPInference: planar_axis and reflection=True cannot be combined; choose one "
                                  "(reflection='auto' lets the training data decide a mirror about the axis)")
         fraction(self.gripper_threshold, "gripper_threshold", "TPInference")
+        if not isinstance(self.frame_fit, str) or self.frame_fit not in FRAME_FITS:
+            raise ParameterError(f"TPInference: frame_fit must be 'match' (the thesis) or 'likelihood', "
+                                 f"got {self.frame_fit!r}")
         return axis
 
     def _check_reg(self, dim: int) -> None:
@@ -357,6 +374,7 @@ class TPInference:
         issues = self._frame_issue_map(demos, scaling, reflection)
         reg_w, reg_p, choice = self._resolve_reg(demos, axis, issues)
         self.similarity_choice_ = None
+        self.frame_fit_ = self.frame_fit
         if any(auto):
             sim = self._choose_similarity(demos, float(reg_w), float(reg_p), auto)
             scaling, reflection = sim.scaling, sim.reflection
@@ -463,8 +481,8 @@ class TPInference:
                ) -> tuple[dict[str, Frame], dict[str, float], dict[str, dict], dict]:
         """(frames, residuals, frame quality, extra info) of ``h``."""
         targets, info = self.match_targets(h, known, partial)
-        if partial is not None:
-            return self._infer_partial(targets, known, info)
+        if partial is not None or self.frame_fit_ == "likelihood":
+            return self._infer_partial(targets, known, info, "partial" if partial is not None else "likelihood")
         frames: dict[str, Frame] = {}
         residuals: dict[str, float] = {}
         quality: dict[str, dict] = {}
@@ -520,13 +538,14 @@ class TPInference:
                 best = out
         return best
 
-    def _infer_partial(self, target: np.ndarray, known: dict[str, Frame], info: dict
+    def _infer_partial(self, target: np.ndarray, known: dict[str, Frame], info: dict, key: str = "partial"
                        ) -> tuple[dict[str, Frame], dict[str, float], dict[str, dict], dict]:
+        """The frames of the likelihood (:meth:`partial_frames`); its trace under ``info[key]``."""
         frames, fits, trace = self.partial_frames(target, known)
         mirror = self.reflection_ or self.reflection == AUTO
         residuals = {n: res.residual for n, res in fits.items()}
         quality = {n: frame_quality(res, reflection=mirror) for n, res in fits.items()}
-        info["partial"] = trace.as_info()
+        info[key] = trace.as_info()
         return frames, residuals, quality, info
 
     def infer_frames(self, human, known_frames: Mapping[str, Frame] | None = None) -> dict[str, Frame]:
@@ -612,4 +631,5 @@ class TPInference:
         return estimate_phase_with(y, self.human_mean_, dt, self.human_duration_)
 
 
-__all__ = ["AUTO", "PartialObservation", "SimilarityChoice", "TPInference", "one_se_choice", "prefix_steps", "retrieve"]
+__all__ = ["AUTO", "FRAME_FITS", "PartialObservation", "SimilarityChoice", "TPInference", "one_se_choice",
+           "prefix_steps", "retrieve"]

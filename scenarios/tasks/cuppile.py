@@ -53,7 +53,7 @@ class Cuppile(ViaPointTask):
     known_frames = ("human", "robot", "robot_cup")
     #: The TP methods whose robot model sees the movement from the robot's cup too (the reach and
     #: grasp are fixed there, not in the seat frame, when the spot changes: Test 3).
-    robot_cup_methods: tuple[str, ...] = ("tp-em",)
+    robot_cup_methods: tuple[str, ...] = ("tp-em", "tp-ml")
 
     def method_options(self, name: str) -> dict:
         """Constructor keywords of the built-in method ``name``: tp-em's robot model gets ``robot_cup``."""

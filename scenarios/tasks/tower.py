@@ -63,7 +63,7 @@ class Tower(ViaPointTask):
     #: models see the movements from both cups as well as from their midpoint. Measured without
     #: physics (Test 2, demonstration seeds 0-2, 135 episodes each): tp-em median task-point error
     #: 5.5 -> 4.2 mm; tp-planar 8.9 -> 8.5 mm (not adopted: within noise, and tp-planar stays as it was).
-    cup_frame_methods: tuple[str, ...] = ("tp-em",)
+    cup_frame_methods: tuple[str, ...] = ("tp-em", "tp-ml")
     #: Frames known at prediction time: the seats and the robot's own cup (``robot_cup``, at its spot with
     #: the robot seat's orientation; it differs between setups, Test 3). tp-em's robot model sees it.
     known_frames = ("human", "robot", "robot_cup")

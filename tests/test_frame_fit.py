@@ -1,0 +1,58 @@
+"""Maximum-likelihood frames of a whole movement (TPInference(frame_fit="likelihood"), the tp-ml method)."""
+
+import numpy as np
+import pytest
+from test_tp_em import demo, known
+from test_tp_partial import fitted
+
+from tpinfer import Frame, ParameterError, TPInference, TPInferenceEM, retrieve
+
+
+@pytest.mark.parametrize("cls", [TPInference, TPInferenceEM])
+def test_likelihood_recovers_the_frame_that_generated_the_model_mean(cls):
+    """A human movement that is the model's own product mean under a frame: the likelihood finds that frame
+    (a training demonstration's frame, where the origin and angle priors agree with the data)."""
+    model, rng = fitted(cls, frame_fit="likelihood")
+    train_frame = model.mean_frames_["object"]
+    true = {"human": Frame.from_yaw(0.2, [0.1, -0.1, 0.0]), "robot": Frame.from_yaw(-0.1, [0.5, 0.1, 0.0]),
+            "object": train_frame}
+    human, _ = retrieve(model.human_model_, true)
+    pred = model.predict(human, {k: true[k] for k in ("human", "robot")})
+    assert np.linalg.norm(pred.frames["object"].b - true["object"].b) < 1e-3
+    assert np.abs(pred.frames["object"].A - true["object"].A).max() < 2e-3
+    assert pred.info["likelihood"]["cost"] < 1e-3 and "object" in pred.frame_quality
+    # and the robot movement retrieved under it is the one under the true frames
+    assert np.abs(pred.robot - retrieve(model.robot_model_, true)[0]).max() < 2e-3
+
+
+def test_the_match_stays_the_default_and_the_two_estimators_differ():
+    match, rng = fitted()
+    lik, _ = fitted(frame_fit="likelihood")
+    test = demo(rng)
+    assert match.frame_fit_ == "match" and lik.frame_fit_ == "likelihood"
+    a, b = match.predict(test.human, known(test)), lik.predict(test.human, known(test))
+    assert "likelihood" not in a.info and "likelihood" in b.info
+    assert not np.array_equal(a.frames["object"].b, b.frames["object"].b)
+    # both land near the test demonstration's frame (the data determine it)
+    for p in (a, b):
+        assert np.linalg.norm(p.frames["object"].b - test.frames["object"].b) < 0.02
+
+
+@pytest.mark.parametrize("bad", ["auto", "ml", None, 1])
+def test_bad_frame_fit_is_a_typed_error(bad):
+    rng = np.random.default_rng(0)
+    with pytest.raises(ParameterError, match="frame_fit"):
+        TPInference(planar_axis="z", frame_fit=bad).fit([demo(rng) for _ in range(3)])
+
+
+def test_registry_tp_ml_is_tp_em_alignment_with_the_likelihood():
+    from scenarios.methods import make_method, method_entry
+    from scenarios.protocol import resolve_task
+
+    tower, cuppile = resolve_task("tower"), resolve_task("cuppile")
+    ml = make_method("tp-ml", tower).model
+    assert isinstance(ml, TPInferenceEM) and ml.frame_fit == "likelihood" and ml.align == "dtw"
+    assert set(ml.human_frames) == {"human", "object", "cup1", "cup2"} and "robot_cup" in ml.robot_frames
+    assert "robot_cup" in make_method("tp-ml", cuppile).model.robot_frames
+    assert make_method("tp-em", tower).model.frame_fit == "match"
+    assert "likelihood" in method_entry("tp-ml").help
