@@ -100,10 +100,10 @@ def bench_tp_gmm(quick: bool = False) -> dict[str, float]:
 
 
 def bench_tp_em(quick: bool = False) -> dict[str, float]:
-    """``tp_em_fit_ms``, ``tp_em_predict_ms`` and the tp-planar baseline on the same data (9 demos, T = 200).
+    """``tp_em_*``, ``tp_ml_*`` (fit, predict) and the tp-planar baseline on the same data (9 demos, T = 200).
 
-    Both as registered (yaw-only frames, λ by leave-one-out); ``tp_em_over_planar_predict``
-    is the ratio of the two predict medians, measured in the same run.
+    All as registered (yaw-only frames, λ by leave-one-out); ``tp_em_over_planar_predict``
+    and ``tp_ml_over_planar_predict`` are ratios of predict medians measured in the same run.
     """
     demos = frame_demos(np.random.default_rng(1), n=10)
     train, test = demos[:9], demos[9]
@@ -111,9 +111,10 @@ def bench_tp_em(quick: bool = False) -> dict[str, float]:
     reps = 20 if quick else 300
     out = {}
     with threadpool_limits(limits=1):
-        for key, cls in (("tp_em", TPInferenceEM), ("tp_planar", TPInference)):
-            model = cls(planar_axis="z", reg="auto").fit(train)
-            out[f"{key}_fit_ms"] = median_ms(lambda c=cls: c(planar_axis="z", reg="auto").fit(train),
+        for key, cls, kw in (("tp_em", TPInferenceEM, {}), ("tp_planar", TPInference, {}),
+                             ("tp_ml", TPInferenceEM, {"frame_fit": "likelihood"})):
+            model = cls(planar_axis="z", reg="auto", **kw).fit(train)
+            out[f"{key}_fit_ms"] = median_ms(lambda c=cls, k=kw: c(planar_axis="z", reg="auto", **k).fit(train),
                                              repeats=max(3, reps // 30))
             out[f"{key}_predict_ms"] = median_ms(lambda m=model: m.predict(test.human, known_frames=known),
                                                  repeats=reps)
@@ -128,6 +129,7 @@ def bench_tp_em(quick: bool = False) -> dict[str, float]:
         out["tp_em_partial_predict_ms"] = median_ms(
             lambda: model_em.predict(prefix, known_frames=known, phase="auto"), repeats=reps)
     out["tp_em_over_planar_predict"] = out["tp_em_predict_ms"] / out["tp_planar_predict_ms"]
+    out["tp_ml_over_planar_predict"] = out["tp_ml_predict_ms"] / out["tp_planar_predict_ms"]
     return out
 
 

@@ -52,7 +52,7 @@ def test_registry_tp_ml_is_tp_em_alignment_with_the_likelihood():
     tower, cuppile = resolve_task("tower"), resolve_task("cuppile")
     ml = make_method("tp-ml", tower).model
     assert isinstance(ml, TPInferenceEM) and ml.frame_fit == "likelihood" and ml.align == "dtw"
-    assert set(ml.human_frames) == {"human", "object", "cup1", "cup2"} and "robot_cup" in ml.robot_frames
+    assert tuple(ml.human_frames) == ("human", "object") and tuple(ml.robot_frames) == ("robot", "robot_cup", "object")
     assert "robot_cup" in make_method("tp-ml", cuppile).model.robot_frames
     assert make_method("tp-em", tower).model.frame_fit == "match"
     assert "likelihood" in method_entry("tp-ml").help

@@ -63,7 +63,13 @@ class Tower(ViaPointTask):
     #: models see the movements from both cups as well as from their midpoint. Measured without
     #: physics (Test 2, demonstration seeds 0-2, 135 episodes each): tp-em median task-point error
     #: 5.5 -> 4.2 mm; tp-planar 8.9 -> 8.5 mm (not adopted: within noise, and tp-planar stays as it was).
-    cup_frame_methods: tuple[str, ...] = ("tp-em", "tp-ml")
+    #: Not tp-ml: under its likelihood the three rigidly linked frames (``object``, ``cup1``, ``cup2``) are
+    #: determined only together, each one wandering 10-20 cm while their product stays right (measured,
+    #: seed 0: median object-frame error 207 mm, task-point error 3.4 mm); with the object frame alone
+    #: (and ``robot_cup`` in the robot model) 1.3-1.9 mm and 2.3-2.6 mm (seeds 0 and 1, 45 episodes each).
+    cup_frame_methods: tuple[str, ...] = ("tp-em",)
+    #: The TP methods whose robot model sees the robot's cup (``robot_cup``) without the cup frames.
+    robot_cup_methods: tuple[str, ...] = ("tp-ml",)
     #: Frames known at prediction time: the seats and the robot's own cup (``robot_cup``, at its spot with
     #: the robot seat's orientation; it differs between setups, Test 3). tp-em's robot model sees it.
     known_frames = ("human", "robot", "robot_cup")
@@ -71,6 +77,8 @@ class Tower(ViaPointTask):
 
     def method_options(self, name: str) -> dict:
         """Constructor keywords of the built-in method ``name`` on Tower: the cup frames of the TP models."""
+        if name in self.robot_cup_methods:
+            return {"robot_frames": ("robot", "robot_cup", "object")}
         if name not in self.cup_frame_methods:
             return {}
         return {"human_frames": ("human", *self.cup_frames), "robot_frames": ("robot", "robot_cup", *self.cup_frames)}
