@@ -119,3 +119,16 @@ def test_tp_gmm_recovers_the_frame_that_generated_its_human_mean():
     assert pred.robot.shape == (model.steps_, 3) and pred.info["human"].shape == (model.steps_, 3)
     with pytest.raises(ParameterError, match="phase"):
         model.predict(mean[:50], phase="eventually")
+
+
+def test_yaw_cost_curve_is_least_at_the_yaw_that_generated_the_movement():
+    from tpinfer.tp_partial import yaw_cost_curve
+
+    model, _ = fitted()
+    true = {"human": Frame.from_yaw(0.2, [0.1, -0.1, 0.0]), "object": Frame.from_yaw(1.1, [0.3, 0.2, 0.05])}
+    mean, _ = retrieve(model.human_model_, true)
+    hm = model.human_model_
+    thetas = 1.1 + np.radians(np.arange(-180, 180, 15))
+    costs, origins = yaw_cost_curve(hm.frame_names_, hm.means_, hm.precisions_, mean, true, "object", thetas, 2)
+    assert int(np.argmin(costs)) == 12 and costs[12] < 1e-6 and costs.max() > 1.0
+    assert np.linalg.norm(origins[12] - true["object"].b) < 1e-6

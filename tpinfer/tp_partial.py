@@ -426,6 +426,24 @@ def infer_partial_frames(names: Sequence[str], means: np.ndarray, precisions: np
     return cur, fits, PartialTrace(it, converged, share, cost)
 
 
+def yaw_cost_curve(names: Sequence[str], means: np.ndarray, precisions: np.ndarray, y: np.ndarray,
+                   frames: Mapping[str, Frame], name: str, thetas: np.ndarray, axis: int,
+                   prior: Prior | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The planar search's cost of frame ``name`` at each yaw of ``thetas`` [rad], the other frames held.
+
+    The diagnostic of how much the observed steps ``y`` (m, D) say about one frame's yaw:
+    ``min_b Σ_t (y_t - μ_t)ᵀ P_t (y_t - μ_t)`` (the data term of :func:`infer_partial_frames`,
+    with a ``prior`` its terms added), arguments as there. Returns (costs (K,), origins (K, D)).
+    """
+    m = y.shape[0]
+    f = list(names).index(name)
+    world = [_world(frames[n].A, frames[n].b, means[i, :m], precisions[i, :m]) for i, n in enumerate(names) if i != f]
+    P_o = sum(P for P, _ in world)
+    h_o = sum(h for _, h in world)
+    data = _YawData.of(y, means[f, :m], precisions[f, :m], P_o, h_o, axis)
+    return _yaw_costs(np.asarray(thetas, dtype=np.float64), data, prior)
+
+
 def mean_frame(frames: Sequence[Frame], axis: int | None) -> Frame:
     """The average of demonstration frames: mean origin, rotation nearest the mean matrix.
 
@@ -451,4 +469,5 @@ def mean_frame(frames: Sequence[Frame], axis: int | None) -> Frame:
     return Frame(R, b)
 
 
-__all__ = ["PRIOR_FLOOR_M", "PRIOR_FLOOR_RAD", "PartialTrace", "Prior", "infer_partial_frames", "mean_frame"]
+__all__ = ["PRIOR_FLOOR_M", "PRIOR_FLOOR_RAD", "PartialTrace", "Prior", "infer_partial_frames", "mean_frame",
+           "yaw_cost_curve"]
