@@ -14,10 +14,13 @@ LAPACK, so its results stay bit for bit.
 **Component-first stacks** (``*_cf``): a stack of 3 x 3 matrices stored as
 (3, 3, ...) and of vectors as (3, ...), the stack's own axes last. Each
 element-wise operation then runs over one long contiguous inner loop instead
-of a loop of length 3, about 3 times faster on the partial-observation search's
-stacks of 24 x 35 matrices. They do the same operations in the same order as
-:func:`inv_sym`, :func:`matmul` and :func:`matvec`, so they give the same
-numbers bit for bit (tests/test_small_linalg.py).
+of a loop of length 3: a product of two stacks of 24 x 35 matrices takes 25 µs
+instead of 176 µs (measured on this project's CPU), the whole yaw-cost evaluation
+of the partial-observation search 350 µs instead of 530 µs. They do the same
+operations in the same order as :func:`inv_sym`, :func:`matmul` and
+:func:`matvec`, so they give the same numbers bit for bit
+(tests/test_small_linalg.py); the partial-observation search uses them, the
+(..., D, D) forms stay the general ones (any D).
 """
 
 from __future__ import annotations
