@@ -56,3 +56,33 @@ def test_registry_tp_ml_is_tp_em_alignment_with_the_likelihood():
     assert "robot_cup" in make_method("tp-ml", cuppile).model.robot_frames
     assert make_method("tp-em", tower).model.frame_fit == "match"
     assert "likelihood" in method_entry("tp-ml").help
+
+
+def test_tp_ml_on_tower_infers_the_pair_frame_itself():
+    """Tower, Test 2, one position: tp-ml's object frame is the pair's (a few mm), and so is the placement.
+
+    With a frame per cup (tp-em's configuration) the likelihood determines the three rigidly
+    linked frames only together: the object frame wanders by centimetres while the product
+    stays right, which is why Tower gives tp-ml the object frame alone.
+    """
+    from scenarios import protocol as P
+    from scenarios.methods import make_method
+    from scenarios.protocol import resolve_task
+    from tpinfer import metrics
+
+    tower = resolve_task("tower")
+    frame_err, task_err, cup_frames_err = [], [], []
+    for demo in (1, 4, 7):
+        train, test = P.episode_split(tower, 1, demo, "test2", 0)
+        known = P.known_frames(tower, test)
+        pred = make_method("tp-ml", tower, 0).fit(train).predict(test, known)
+        frame_err.append(np.linalg.norm(pred.frames["object"].b - test.frames["object"].b))
+        task_err.append(metrics.task_point_error(pred.robot, test.robot, int(tower.task_point(test))))
+        em_options = tower.method_options("tp-em")
+        with_cups = make_method("tp-ml", tower, 0)
+        with_cups.model.human_frames, with_cups.model.robot_frames = em_options["human_frames"], \
+            em_options["robot_frames"]
+        pred = with_cups.fit(train).predict(test, known)
+        cup_frames_err.append(np.linalg.norm(pred.frames["object"].b - test.frames["object"].b))
+    assert max(frame_err) < 0.01 and np.median(task_err) < 0.006
+    assert np.median(cup_frames_err) > 0.03
