@@ -72,8 +72,8 @@ def test_tp_ml_on_tower_infers_the_pair_frame_itself():
 
     tower = resolve_task("tower")
     frame_err, task_err, cup_frames_err = [], [], []
-    for demo in (1, 4, 7):
-        train, test = P.episode_split(tower, 1, demo, "test2", 0)
+    for k in (1, 4, 7):
+        train, test = P.episode_split(tower, 1, k, "test2", 0)
         known = P.known_frames(tower, test)
         pred = make_method("tp-ml", tower, 0).fit(train).predict(test, known)
         frame_err.append(np.linalg.norm(pred.frames["object"].b - test.frames["object"].b))
