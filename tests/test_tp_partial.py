@@ -132,3 +132,34 @@ def test_yaw_cost_curve_is_least_at_the_yaw_that_generated_the_movement():
     costs, origins = yaw_cost_curve(hm.frame_names_, hm.means_, hm.precisions_, mean, true, "object", thetas, 2)
     assert int(np.argmin(costs)) == 12 and costs[12] < 1e-6 and costs.max() > 1.0
     assert np.linalg.norm(origins[12] - true["object"].b) < 1e-6
+
+
+@pytest.mark.parametrize("seed", [100, 101, 102])
+def test_3d_search_never_raises_the_objective(seed):
+    """Rigid 3-D frames (no planar axis): the re-linearised step holds the precisions that turn with the
+    frame, so it can overshoot; a step that would raise the data cost plus the prior is not taken. Started
+    at a held-out demonstration's true frame, the search ends no worse than there (before the check it
+    ended at 4-17 times the true frame's data cost, 10-24 cm away)."""
+    rng = np.random.default_rng(seed)
+    train, test = [demo(rng) for _ in range(8)], demo(rng)
+    model = TPInference(reg=1e-4, frame_fit="likelihood").fit(train)
+    hm, given = model.human_model_, known(test)
+    prior = model.frame_priors_["object"]
+
+    def objective(frames, cost):
+        d = frames["object"].b - prior.mean
+        return cost + float(d @ prior.precision @ d)
+
+    true = {**given, "object": test.frames["object"]}
+    _, _, at_true = infer_partial_frames(hm.frame_names_, hm.means_, hm.precisions_, test.human, true, [],
+                                         scaling=False, reflection=False, axis=None)
+    frames, _, trace = infer_partial_frames(hm.frame_names_, hm.means_, hm.precisions_, test.human, true, ["object"],
+                                            scaling=False, reflection=False, axis=None, priors=model.frame_priors_)
+    assert objective(frames, trace.cost) <= objective(true, at_true.cost) * (1 + 1e-9)
+    # and the estimator, from its own starts, is no worse than the better start (the thesis' match)
+    pred = model.predict(test.human, given)
+    match = TPInference(reg=1e-4).fit(train).predict(test.human, given)
+    _, _, at_match = infer_partial_frames(hm.frame_names_, hm.means_, hm.precisions_, test.human,
+                                          {**given, "object": match.frames["object"]}, [], scaling=False,
+                                          reflection=False, axis=None)
+    assert objective(pred.frames, pred.info["likelihood"]["cost"]) <= objective(match.frames, at_match.cost) + 1e-6

@@ -36,7 +36,13 @@ unknown frame in turn until no frame moves more than ``tol_m`` / ``tol_rad``
 (bounded by ``max_iter``). The objective is not convex in the angle, so
 :meth:`tpinfer.TPInference.partial_frames` runs it from two starts (the training
 demonstrations' mean frame and the thesis' match of the observed steps) and keeps
-the one of lower ``cost``.
+the one of lower ``cost``. Because the step holds the precisions that turn with the
+frame, it can overshoot: a step is taken only if it does not raise the data cost plus
+the frame's prior terms (:func:`_descends`). Measured on rigid 3-D synthetic data
+(tests/test_tp_partial.py, 8 held-out demonstrations): without that check the search
+ended at 4-17 times the true frame's data cost (4 checked), 10-24 cm from it; with it, it keeps the
+better start (the thesis' match) in all 8, so for 3-D frames this estimator is no
+better than the match, and a global search like the planar one is what it lacks.
 
 **The origin's prior.** What the first part of a movement says about an
 unknown frame's origin can be little in some direction (the height of a frame
@@ -413,6 +419,10 @@ def infer_partial_frames(names: Sequence[str], means: np.ndarray, precisions: np
                 k = np.linalg.solve(P_t, sum(h for g, (_, h) in enumerate(world) if g != f)[..., None])[..., 0]
                 res, share[name] = _update(y, mean[f], P_t, world[f][0], k, axis, scaling, reflection,
                                            prior.get(name))
+                trial = _world(res.scale * res.A, res.b, mean[f], prec[f])
+                if not _descends(y, world, f, trial, cur[name], Frame(res.scale * res.A, res.b), prior.get(name), axis):
+                    fits.setdefault(name, _held_fit(cur[name], res, y.shape[1]))
+                    continue  # the re-linearised step would raise the cost: the frame stays where it is
             new = Frame(res.scale * res.A, res.b)
             moved = moved or _moved(new, cur[name], tol_m, tol_rad)
             cur[name], fits[name] = new, res
@@ -420,10 +430,43 @@ def infer_partial_frames(names: Sequence[str], means: np.ndarray, precisions: np
         if not moved or (len(unknown) == 1 and axis is not None and not scaling and not reflection):
             converged = True  # one frame by the global yaw search: the others held, nothing left to move
             break
+    return cur, fits, PartialTrace(it, converged, share, _data_cost(y, world))
+
+
+def _data_cost(y: np.ndarray, world: list) -> float:
+    """``Σ_t (y_t - μ_t)ᵀ P_t (y_t - μ_t)`` under the frames' world precisions and informations."""
     P_t = sum(P for P, _ in world)
     e = y - np.linalg.solve(P_t, sum(h for _, h in world)[..., None])[..., 0]
-    cost = float(np.einsum("ti,tij,tj->", e, P_t, e))
-    return cur, fits, PartialTrace(it, converged, share, cost)
+    return float(np.einsum("ti,tij,tj->", e, P_t, e))
+
+
+def _prior_cost(frame: Frame, prior: Prior | None, axis: int | None) -> float:
+    """The prior's terms at ``frame``: its origin's, and with a planar ``axis`` its angle's."""
+    if prior is None:
+        return 0.0
+    d = frame.b - prior.mean
+    cost = float(d @ prior.precision @ d)
+    if axis is not None:
+        i, j = [k for k in range(3) if k != axis]
+        cost += float(prior.yaw_cost(np.array([math.atan2(frame.A[j, i], frame.A[i, i])]))[0])
+    return cost
+
+
+def _descends(y: np.ndarray, world: list, f: int, trial: tuple, old: Frame, new: Frame, prior: Prior | None,
+              axis: int | None) -> bool:
+    """Whether moving frame f from ``old`` to ``new`` (world terms ``trial``) does not raise the objective
+    (the data cost plus frame f's prior terms; the re-linearised step of :func:`_update` holds the
+    precisions fixed, so it can overshoot where they turn with the frame)."""
+    before = _data_cost(y, world) + _prior_cost(old, prior, axis)
+    after = _data_cost(y, [trial if g == f else w for g, w in enumerate(world)]) + _prior_cost(new, prior, axis)
+    return after <= before
+
+
+def _held_fit(frame: Frame, step: ProcrustesResult, dim: int) -> ProcrustesResult:
+    """A fit record of a frame the search kept where it was: its own rotation and scale, the step's
+    residual and singular values (how well the observed steps determine the turn there)."""
+    scale = abs(float(np.linalg.det(frame.A))) ** (1.0 / dim)
+    return ProcrustesResult(frame.A / scale, frame.b, scale, step.residual, step.singular_values)
 
 
 def yaw_cost_curve(names: Sequence[str], means: np.ndarray, precisions: np.ndarray, y: np.ndarray,
