@@ -207,6 +207,8 @@ class TPInference:
             movement most likely under the human model's product of Gaussians (eq 3.3-3.6;
             :func:`tpinfer.tp_partial.infer_partial_frames` on all T steps, the estimator of a
             partial observation, below), which the thesis' match approximates frame by frame.
+            It is a global search with ``planar_axis``; for 3-D frames a local one that, measured,
+            keeps its better start, the match (:mod:`tpinfer.tp_partial`).
             λ (``reg="auto"``) is chosen with the match (:mod:`tpinfer.reg_rule`), ``"auto"``
             Procrustes settings with the estimator given. ``info["likelihood"]`` holds its trace.
 
