@@ -358,11 +358,15 @@ def _yaw_search(y: np.ndarray, mean: np.ndarray, prec: np.ndarray, P_o: np.ndarr
     return best, b[0], float(cost[0])
 
 
+def _others(world: list, f: int) -> tuple[np.ndarray, np.ndarray]:
+    """The summed world precision and information of every frame but f."""
+    return (sum(P for g, (P, _) in enumerate(world) if g != f), sum(h for g, (_, h) in enumerate(world) if g != f))
+
+
 def _planar_update(y: np.ndarray, mean: np.ndarray, prec: np.ndarray, world: list, f: int, axis: int,
                    current: Frame, prior: Prior | None = None) -> tuple[ProcrustesResult, float]:
     """Frame f's yaw and origin by the global search of :func:`_yaw_search`, the others held."""
-    P_o = sum(P for g, (P, _) in enumerate(world) if g != f)
-    h_o = sum(h for g, (_, h) in enumerate(world) if g != f)
+    P_o, h_o = _others(world, f)
     i, j = [k for k in range(3) if k != axis]
     theta0 = math.atan2(current.A[j, i], current.A[i, i])
     theta, b, cost = _yaw_search(y, mean, prec, P_o, h_o, axis, theta0, prior)
@@ -480,9 +484,8 @@ def yaw_cost_curve(names: Sequence[str], means: np.ndarray, precisions: np.ndarr
     """
     m = y.shape[0]
     f = list(names).index(name)
-    world = [_world(frames[n].A, frames[n].b, means[i, :m], precisions[i, :m]) for i, n in enumerate(names) if i != f]
-    P_o = sum(P for P, _ in world)
-    h_o = sum(h for _, h in world)
+    world = [_world(frames[n].A, frames[n].b, means[i, :m], precisions[i, :m]) for i, n in enumerate(names)]
+    P_o, h_o = _others(world, f)
     data = _YawData.of(y, means[f, :m], precisions[f, :m], P_o, h_o, axis)
     return _yaw_costs(np.asarray(thetas, dtype=np.float64), data, prior)
 
