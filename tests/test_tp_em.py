@@ -1,5 +1,7 @@
 """TP-inference with EM re-weighting and DTW time alignment (tpinfer.tp_em, thesis §7.1)."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -167,11 +169,35 @@ def test_registry_tp_em_on_tower_uses_a_frame_per_cup():
     tower, cuppile = resolve_task("tower"), resolve_task("cuppile")
     em = make_method("tp-em", tower).model
     assert isinstance(em, TPInferenceEM) and em.planar_axis == "z" and em.reg == "auto"
-    assert set(em.human_frames) == {"human", "object", "cup1", "cup2"} and "cup1" in em.robot_frames
+    assert set(em.human_frames) == {"human", "object", "cup1", "cup2"}
+    assert tuple(em.robot_frames) == ("robot", "robot_cup", "object")  # the cup frames in the human model only
     assert tuple(make_method("tp-planar", tower).model.human_frames) == ("human", "object")
     assert tuple(make_method("tp", tower).model.human_frames) == ("human", "object")
     assert tuple(make_method("tp-em", cuppile).model.human_frames) == tuple(cuppile.human_frames)
     assert method_entry("tp-em").color == "tab:brown" and "EM" in method_entry("tp-em").help
+
+
+def test_tower_cup_frames_in_the_robot_model_outvote_the_robot_cup_at_the_grasp():
+    """Test 3 with the robot's cup moved between setups (seed 0, position 2): with the three rigidly
+    linked cup frames in tp-em's robot model the product pulls the grasp away from ``robot_cup``
+    (median 2.4 cm, the ``bridging`` failures of that position); with the pair's frame alone it stays
+    near the cup (about 1.1 cm), as the registered configuration does."""
+    from scenarios import protocol as P
+    from scenarios.methods import make_method
+
+    tower = P.resolve_task("tower", str(Path(__file__).parents[1] / "docs/results/varied_robot_cup_setups.json"))
+    registered, with_cups = [], []
+    for k in (1, 4, 7):
+        train, test = P.episode_split(tower, 2, k, "test3", 0)
+        known = P.known_frames(tower, test)
+        grasp = int(np.flatnonzero(np.diff(test.gripper) > 0.5)[0]) + 1
+        for out, robot_frames in ((registered, None), (with_cups, ("robot", "robot_cup", *tower.cup_frames))):
+            bound = make_method("tp-em", tower, 0)
+            if robot_frames is not None:
+                bound.model.robot_frames = robot_frames
+            pred = bound.fit(train).predict(test, known)
+            out.append(np.linalg.norm(pred.robot[grasp] - test.robot[grasp]))
+    assert np.median(registered) < 0.015 < 0.018 < np.median(with_cups), (registered, with_cups)
 
 
 def test_evidence_rule_runs_the_em_estimator_and_picks_a_planar_mirror():
