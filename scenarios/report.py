@@ -518,14 +518,21 @@ def render_markdown(summary: dict[str, Any], plots: dict[str, str], *, command: 
     seeds = summary.get("seeds") or []
     lines.append(f"Episodes: {summary.get('episodes', 0)}."
                  + (f" Seeds: {', '.join(map(str, seeds))}." if seeds else "")
-                 + (f" Sweep wall time: {wall_time_s:.1f} s." if wall_time_s is not None else ""))
+                 + (f" Sweep wall time: {wall_time_s:.1f} s (this run; resumed episodes are not run again)."
+                    if wall_time_s is not None else "")
+                 + (f" The episodes' own wall times sum to {summary['episode_wall_time_s']:.0f} s."
+                    if summary.get("episode_wall_time_s") else ""))
+    tasks = summary.get("tasks", {})
+    present = {p for methods in tasks.values() for protos in methods.values() for p in protos}
+    columns = ["test1", "test2"] + [p for p in _PROTO_LABEL if p in present and p not in ("test1", "test2")]
     lines += ["", "## Success rates (physics)", "",
               "Success rate [95 % Wilson interval] (successes/episodes), pooled over the seeds.", "",
-              "| task | method | Test 1 | Test 2 |", "|---|---|---|---|"]
-    for task, methods in summary.get("tasks", {}).items():
+              "| task | method | " + " | ".join(_PROTO_LABEL[p] for p in columns) + " |",
+              "|---|---|" + "---|" * len(columns)]
+    for task, methods in tasks.items():
         for m, protos in methods.items():
-            cells = [rate_text(protos.get(proto), counts=True) for proto in ("test1", "test2")]
-            lines.append(f"| {task} | {m} | {cells[0]} | {cells[1]} |")
+            cells = [rate_text(protos.get(proto), counts=True) for proto in columns]
+            lines.append(f"| {task} | {m} | " + " | ".join(cells) + " |")
     lines += ["", "## Paired comparisons (exact McNemar test)", ""] + comparison_lines(summary)
     lines += ["", "## Beside the thesis (mean over positions, metres)", "",
               "| task | metric | thesis TP T1 | ours TP T1 | thesis ProMP T1 | ours ProMP T1 "
@@ -581,6 +588,7 @@ def write_report(results: Sequence[dict[str, Any]], out_dir: str | Path, *, seed
     summary["robustness"] = varied
     if wall_time_s is not None:
         summary["wall_time_s"] = wall_time_s
+    summary["episode_wall_time_s"] = float(sum(r.get("wall_time_s") or 0.0 for r in results))
     paths: dict[str, Path] = {"summary": out / "summary.json"}
     paths["summary"].write_text(json.dumps(jsonable(summary), indent=1, sort_keys=True, allow_nan=False) + "\n")
     rel: dict[str, str] = {}

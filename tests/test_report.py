@@ -89,6 +89,15 @@ def test_success_intervals_and_paired_tests_pool_the_seeds():
     assert "no significant difference (p = 0.219)" in report.render_markdown(one_seed, {})
 
 
+def test_success_table_shows_test3_when_it_ran():
+    rs = [_r("tower", "tp-em", "test3", 1, k, 0.01, 0.05, k != 2) for k in (1, 2, 3)]
+    md = report.render_markdown(report.summarize(rs), {})
+    assert "| task | method | Test 1 | Test 2 | Test 3 |" in md
+    assert "| tower | tp-em | n/a | n/a | 0.67 [0.21, 0.94] (2/3) |" in md
+    md2 = report.render_markdown(report.summarize([_r("tower", "tp", "test2", 1, 1, 0.01, 0.05, True)]), {})
+    assert "| task | method | Test 1 | Test 2 |\n" in md2
+
+
 def test_report_of_a_fake_sweep(tmp_path, fake_physics):  # noqa: F811
     specs = plan_sweep(["fake_line"], ["tp", "promp"], ["test1", "test2"], positions=[1], demos=[1, 2], seed=0)
     results = run_sweep(specs, tmp_path, workers=1, progress=False)
