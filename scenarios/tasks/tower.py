@@ -61,9 +61,10 @@ class Tower(ViaPointTask):
 
     #: A frame per cup (thesis §6.2, §6.5) for the TP methods that gain from it: the human model sees
     #: the movement from both cups as well as from their midpoint, so the pair's frame is inferred from
-    #: three matches. Measured without physics (Test 2, demonstration seeds 0-2, 135 episodes each):
-    #: tp-em median task-point error 5.5 -> 4.2 mm; tp-planar 8.9 -> 8.5 mm (not adopted: within noise,
-    #: and tp-planar stays as it was). Not in the robot model: the three rigidly linked cup frames there
+    #: three matches. Measured without physics (Test 2, tp-em): median task-point error 4.4 -> 4.1 mm
+    #: (seed 0) and 5.3 -> 4.8 mm (seeds 1-2, 90 episodes) against the object frame alone;
+    #: tp-planar 8.9 -> 8.5 mm with the cup frames in both models (seeds 0-2; not adopted: within
+    #: noise, and tp-planar stays as it was). Not in the robot model: the three rigidly linked cup frames there
     #: count the same evidence three times in the product (eq 3.5-3.6) and outvote ``robot_cup`` at the
     #: grasp where the robot's cup moves between setups (Test 3 with the varied setups, seed 0,
     #: position 2: grasp error median 31 mm with them, 12.6 mm without; 23 of 27 episodes failed
