@@ -33,6 +33,7 @@ from tpinfer.errors import (
     UnknownFrameError,
 )
 from tpinfer.frames import Frame
+from tpinfer.held_yaw import check_held_yaw, hold, mean_offsets
 from tpinfer.phase import estimate_phase_with, partial_observation, prefix_steps
 from tpinfer.procrustes import ProcrustesResult, frame_quality, planar_axis_index, similarity_fit
 from tpinfer.reg_rule import ProcrustesOptions, RegChoice, choose_reg
@@ -211,6 +212,12 @@ class TPInference:
             keeps its better start, the match (:mod:`tpinfer.tp_partial`).
             λ (``reg="auto"``) is chosen with the match (:mod:`tpinfer.reg_rule`), ``"auto"``
             Procrustes settings with the estimator given. ``info["likelihood"]`` holds its trace.
+        held_yaw: ``{frame: reference frame}``, frames whose yaw about ``planar_axis`` the movement
+            does not show (a round cup): held at the reference frame's yaw plus the training
+            demonstrations' mean relative yaw, only the origin fitted (:mod:`tpinfer.held_yaw`;
+            ``info["held_yaw"]`` gives the yaw; the frame's residual and ``frame_quality`` stay those
+            of the free fit). None (default): every frame inferred whole. λ (``reg="auto"``) is
+            chosen without it.
 
     **Scaling and mirror by evidence.** With ``scaling`` and/or ``reflection`` set to
     ``"auto"``, λ is resolved first (with the rigid fit), then every candidate setting
@@ -271,6 +278,7 @@ class TPInference:
         reg_product: float | str | None = None,
         loo_known: Sequence[str] = ("human", "robot"),
         frame_fit: str = "match",
+        held_yaw: Mapping[str, str] | None = None,
     ) -> None:
         self.human_frames = human_frames
         self.robot_frames = robot_frames
@@ -284,6 +292,7 @@ class TPInference:
         self.reg_product = reg_product
         self.loo_known = loo_known
         self.frame_fit = frame_fit
+        self.held_yaw = held_yaw
 
     # ------------------------------------------------------------------ fit
     def _check_frame_params(self) -> None:
@@ -365,6 +374,7 @@ class TPInference:
         names = tuple(dict.fromkeys([*self.human_frames, *self.robot_frames]))
         check_demonstrations(demos, min_count=2, frames=names)
         axis = self._check_params(demos[0].dim)
+        held = check_held_yaw(self.held_yaw, self.human_frames, axis)
         self._check_reg(demos[0].dim)
         auto = (self.scaling == AUTO, self.reflection == AUTO)
         scaling = not auto[0] and bool(self.scaling)
@@ -383,6 +393,7 @@ class TPInference:
             self.similarity_choice_ = sim
         self._fit_fixed(demos, scaling, reflection, float(reg_w), float(reg_p))
         self.reg_choice_ = choice
+        self.held_yaw_ = mean_offsets([d.frames for d in demos], held, axis) if held else {}
         return self
 
     def _fit_fixed(self, demos: list[Demonstration], scaling: bool, reflection: bool, reg_w: float,
@@ -484,7 +495,20 @@ class TPInference:
         """(frames, residuals, frame quality, extra info) of ``h``."""
         targets, info = self.match_targets(h, known, partial)
         if partial is not None or self.frame_fit_ == "likelihood":
-            return self._infer_partial(targets, known, info, "partial" if partial is not None else "likelihood")
+            out = self._infer_partial(targets, known, info, "partial" if partial is not None else "likelihood")
+        else:
+            out = self._infer_match(targets, known, info)
+        if getattr(self, "held_yaw_", None):
+            model = self.human_model_
+            held = hold(out[0], known, targets, model.frame_names_, model.means_, model.precisions_,
+                        self.held_yaw_, self.axis_, self.frame_priors_)
+            if held:
+                out[3]["held_yaw"] = held
+        return out
+
+    def _infer_match(self, targets: np.ndarray, known: dict[str, Frame], info: dict
+                     ) -> tuple[dict[str, Frame], dict[str, float], dict[str, dict], dict]:
+        """The thesis' match (§3.3) of every unknown frame to ``targets`` (:meth:`match_frame`)."""
         frames: dict[str, Frame] = {}
         residuals: dict[str, float] = {}
         quality: dict[str, dict] = {}
