@@ -11,6 +11,9 @@ holds such a frame at the reference frame's yaw plus the training
 demonstrations' mean relative yaw (circular mean), and fits only its origin:
 the origin of least cost under the human model's product of Gaussians at that
 yaw (:func:`tpinfer.tp_partial.yaw_cost_curve`, with the origin prior).
+Measured on Cuppile, Test 2, seeds 15-20 (never used before; ``examples/held_yaw_method.py``,
+README): tp-em with the cup's yaw held succeeds on 270/270, tp-em on 267/270 and
+tp-ml on 260/270, at a median task-point error of 1.4 against 1.0-1.1 mm.
 
 Where the yaw *is* shown, holding it costs accuracy: on Drink, whose pouring
 approach depends on the cup frame's yaw, the task-point error rose from 1.1
