@@ -43,12 +43,12 @@ T steps), not the EM-refined match of each frame's own local means. Where that
 matters (measured without physics, Test 2, development seeds 0-2, 135 episodes per
 task; ``python scripts/partial_accuracy.py --tasks tower,drink,cuppile --methods tp-em,tp-ml
 --observe 1.0 --seeds 0,1,2``): on Tower, whose two-cup object frame the match turns
-by more than 10° in 36 of 135 episodes, the median task-point error falls from 5.2 to
-2.5 mm (90th percentile 10.8 to 5.3 mm); on Drink, where the match's eq 3.2 weights
-single out the few pouring steps that fix the cup's position, it rises from 1.1 to
-2.8 mm. Tower gives ``tp-ml`` the object frame only, not a frame per cup: under the
-likelihood three rigidly linked frames are determined only together
-(:class:`scenarios.tasks.tower.Tower`).
+by more than 10° in 36 of 135 episodes, the median task-point error falls from 4.6 to
+2.5 mm (90th percentile 9.7 to 5.3 mm; tp-em with Tower's cup frames in its human model
+only); on Drink, where the match's eq 3.2 weights single out the few pouring steps that
+fix the cup's position, it rises from 1.1 to 2.8 mm. Tower gives ``tp-ml`` the object
+frame only, not a frame per cup: under the likelihood three rigidly linked frames are
+determined only together (:class:`scenarios.tasks.tower.Tower`).
 """
 
 from __future__ import annotations
