@@ -216,8 +216,8 @@ class TPInference:
             does not show (a round cup): held at the reference frame's yaw plus the training
             demonstrations' mean relative yaw, only the origin fitted (:mod:`tpinfer.held_yaw`;
             ``info["held_yaw"]`` gives the yaw; the frame's residual and ``frame_quality`` stay those
-            of the free fit). None (default): every frame inferred whole. λ (``reg="auto"``) is
-            chosen without it.
+            of the free fit). None (default): every frame inferred whole. λ (``reg="auto"``) and
+            the ``"auto"`` Procrustes settings are chosen without it.
 
     **Scaling and mirror by evidence.** With ``scaling`` and/or ``reflection`` set to
     ``"auto"``, λ is resolved first (with the rigid fit), then every candidate setting
@@ -498,7 +498,7 @@ class TPInference:
             out = self._infer_partial(targets, known, info, "partial" if partial is not None else "likelihood")
         else:
             out = self._infer_match(targets, known, info)
-        if getattr(self, "held_yaw_", None):
+        if getattr(self, "held_yaw_", None):  # absent in the leave-one-out clones of fit, which run without it
             model = self.human_model_
             held = hold(out[0], known, targets, model.frame_names_, model.means_, model.precisions_,
                         self.held_yaw_, self.axis_, self.frame_priors_)
