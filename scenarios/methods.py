@@ -174,6 +174,11 @@ register_method("tp-ml", _tp("tp-ml", cls="TPInferenceEM", planar_axis="z", reg=
                 help="tp-em's DTW time alignment, then the frames of maximum likelihood under the human model's "
                      "product of Gaussians (all steps, a global yaw search, priors from the training frames) "
                      "instead of the thesis' match; yaw-only frames, lambda chosen in fit by leave-one-out")
+register_method("tp-auto", _tp("tp-auto", cls="TPInferenceEM", planar_axis="z", reg="auto", frame_fit="auto"),
+                color="navy", help="tp-em's DTW time alignment, then the frame estimator (tp-em's match or "
+                "tp-ml's likelihood) chosen in fit by leave-one-out on the training demonstrations (one-standard-"
+                "error rule, the match first); a task may hold a round object's yaw (Cuppile's cup); yaw-only "
+                "frames, lambda chosen in fit by leave-one-out")
 register_method("tp-planar-true", _tp("tp-planar-true", planar_axis="z", reg="auto"), color="tab:gray",
                 true_frames=True,
                 help="a ceiling, not a method: tp-planar given the test demonstration's true task frames "

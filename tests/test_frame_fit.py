@@ -5,7 +5,7 @@ import pytest
 from test_tp_em import demo, known
 from test_tp_partial import fitted
 
-from tpinfer import Frame, ParameterError, TPInference, TPInferenceEM, retrieve
+from tpinfer import Frame, InsufficientDataError, ParameterError, TPInference, TPInferenceEM, retrieve
 
 
 @pytest.mark.parametrize("cls", [TPInference, TPInferenceEM])
@@ -38,7 +38,7 @@ def test_the_match_stays_the_default_and_the_two_estimators_differ():
         assert np.linalg.norm(p.frames["object"].b - test.frames["object"].b) < 0.02
 
 
-@pytest.mark.parametrize("bad", ["auto", "ml", None, 1])
+@pytest.mark.parametrize("bad", ["Auto", "ml", None, 1])
 def test_bad_frame_fit_is_a_typed_error(bad):
     rng = np.random.default_rng(0)
     with pytest.raises(ParameterError, match="frame_fit"):
@@ -86,3 +86,57 @@ def test_tp_ml_on_tower_infers_the_pair_frame_itself():
         cup_frames_err.append(np.linalg.norm(pred.frames["object"].b - test.frames["object"].b))
     assert max(frame_err) < 0.01 and np.median(task_err) < 0.006
     assert np.median(cup_frames_err) > 0.03
+
+
+def test_auto_needs_three_demonstrations():
+    rng = np.random.default_rng(0)
+    with pytest.raises(InsufficientDataError, match="frame_fit='auto'"):
+        TPInference(planar_axis="z", frame_fit="auto").fit([demo(rng) for _ in range(2)])
+
+
+def _auto_on(task_name: str, position: int, k: int = 1):
+    from scenarios import protocol as P
+    from scenarios.methods import make_method
+    from scenarios.protocol import resolve_task
+
+    task = resolve_task(task_name)
+    train, test = P.episode_split(task, position, k, "test2", 0)
+    known = P.known_frames(task, test)
+    auto = make_method("tp-auto", task, 0).fit(train)
+    return task, train, test, known, auto
+
+
+@pytest.mark.parametrize(("task_name", "position", "chosen"), [("drink", 1, "match"), ("signature", 1, "likelihood")])
+def test_auto_chooses_the_estimator_of_lower_leave_one_out_frame_error_both_ways(task_name, position, chosen):
+    """Dev seed 0: Drink's round cup is matched better (tp-em 1.1 mm against tp-ml 2.8 mm, seeds 0-1), the
+    Signature sheet's orientation found better by the likelihood (1.4 against 1.9 mm); tp-auto picks each,
+    and then predicts exactly what the registered method with that estimator predicts."""
+    from scenarios.methods import make_method
+    from tpinfer.tp_inference import one_se_choice
+
+    task, train, test, known, auto = _auto_on(task_name, position)
+    c = auto.model.frame_fit_choice_
+    assert auto.model.frame_fit == "auto" and auto.model.frame_fit_ == c.frame_fit == chosen
+    assert c.candidates == ("match", "likelihood") and c.scores.shape == (2, len(train))
+    assert np.all(np.isfinite(c.scores)) and c.candidates[one_se_choice(c.scores)[0]] == chosen
+    fixed = make_method("tp-ml" if chosen == "likelihood" else "tp-em", task, 0)
+    if task_name == "drink":
+        assert fixed.model.robot_frames == auto.model.robot_frames
+    fixed.model.human_frames, fixed.model.robot_frames = auto.model.human_frames, auto.model.robot_frames
+    a, b = auto.predict(test, known), fixed.fit(train).predict(test, known)
+    assert np.array_equal(a.robot, b.robot)
+
+
+def test_auto_scores_the_frames_not_the_held_out_movement():
+    """The leave-one-out score is the retrieval's distance to the retrieval under the held-out frames:
+    a held-out demonstration's own variability (common to both estimators) is left out, so on Tower the
+    likelihood is told apart from the match (against the movement itself it is not: measured, dev seeds
+    0-1, the match then won all 90 fits with the likelihood's task-point error 2.4 mm against 4.7)."""
+    task, train, test, known, auto = _auto_on("tower", 1)
+    m = auto.model
+    frame_scores = m.frame_fit_choice_.scores
+    movement = np.array([[m._loo_score(train, k, m.scaling_, m.reflection_, m.reg_weights_, m.reg_product_,
+                                       frame_fit=ff) for k in range(len(train))] for ff in ("match", "likelihood")])
+    assert np.all(frame_scores < movement)
+    gap = lambda s: (s[0] - s[1]).mean() / s[1].std(ddof=1)  # noqa: E731
+    assert gap(frame_scores) > 2 * gap(movement)

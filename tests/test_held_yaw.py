@@ -93,3 +93,17 @@ def test_cuppile_round_cup_yaw_held_removes_the_dip_the_free_likelihood_makes():
         pred = bound.fit(train).predict(test, known)
         dips.append(test.robot[:, 2].min() - pred.robot[:, 2].min())
     assert dips[0] > 0.05 and dips[1] < 0.01, dips
+
+
+def test_cuppile_holds_the_cup_yaw_for_tp_auto_only():
+    """tp-auto holds the round cup's yaw on Cuppile; tp-em and tp-ml (whose stored records are of the free
+    fit) do not, and no other task holds a yaw."""
+    from scenarios.methods import make_method
+    from scenarios.protocol import resolve_task
+
+    cuppile = resolve_task("cuppile")
+    assert make_method("tp-auto", cuppile).model.held_yaw == {"object": "human"}
+    for name in ("tp-em", "tp-ml"):
+        assert make_method(name, cuppile).model.held_yaw is None
+    for task in ("tower", "drink", "signature"):
+        assert make_method("tp-auto", resolve_task(task)).model.held_yaw is None

@@ -66,8 +66,28 @@ class SimilarityChoice:
     se: np.ndarray
 
 
-#: The frame estimators of ``TPInference(frame_fit=...)``: the thesis' match and the likelihood.
+#: The frame estimators of ``TPInference(frame_fit=...)``: the thesis' match and the likelihood
+#: (simplest first: the order in which ``frame_fit="auto"`` compares them).
 FRAME_FITS = ("match", "likelihood")
+
+
+@dataclass(frozen=True)
+class FrameFitChoice:
+    """The outcome of ``frame_fit="auto"`` (:meth:`TPInference.fit`).
+
+    Attributes:
+        frame_fit: the chosen estimator, one of :data:`FRAME_FITS`.
+        candidates: the estimators compared, simplest (the thesis' match) first.
+        scores: (C, N) leave-one-out robot RMSE per candidate and held-out
+            demonstration, in the data's units (inf where the fold failed).
+        mean, se: (C,) mean score and its standard error over the folds.
+    """
+
+    frame_fit: str
+    candidates: tuple[str, ...]
+    scores: np.ndarray
+    mean: np.ndarray
+    se: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -212,6 +232,10 @@ class TPInference:
             keeps its better start, the match (:mod:`tpinfer.tp_partial`).
             λ (``reg="auto"``) is chosen with the match (:mod:`tpinfer.reg_rule`), ``"auto"``
             Procrustes settings with the estimator given. ``info["likelihood"]`` holds its trace.
+            ``"auto"``: chosen in :meth:`fit` by leave-one-out on the training demonstrations, as
+            ``scaling`` below (the match is the simpler candidate; the likelihood must beat it by
+            more than one standard error); ``frame_fit_`` is the estimator used,
+            ``frame_fit_choice_`` the :class:`FrameFitChoice`.
         held_yaw: ``{frame: reference frame}``, frames whose yaw about ``planar_axis`` the movement
             does not show (a round cup): held at the reference frame's yaw plus the training
             demonstrations' mean relative yaw, only the origin fitted (:mod:`tpinfer.held_yaw`;
@@ -312,9 +336,9 @@ class TPInference:
             raise ParameterError("TPInference: planar_axis and reflection=True cannot be combined; choose one "
                                  "(reflection='auto' lets the training data decide a mirror about the axis)")
         fraction(self.gripper_threshold, "gripper_threshold", "TPInference")
-        if not isinstance(self.frame_fit, str) or self.frame_fit not in FRAME_FITS:
-            raise ParameterError(f"TPInference: frame_fit must be 'match' (the thesis) or 'likelihood', "
-                                 f"got {self.frame_fit!r}")
+        if not isinstance(self.frame_fit, str) or self.frame_fit not in (*FRAME_FITS, AUTO):
+            raise ParameterError(f"TPInference: frame_fit must be 'match' (the thesis), 'likelihood' or 'auto' "
+                                 f"(chosen from the training demonstrations), got {self.frame_fit!r}")
         return axis
 
     def _check_reg(self, dim: int) -> None:
@@ -382,15 +406,23 @@ class TPInference:
         if any(auto) and len(demos) < 3:
             raise InsufficientDataError(f"TPInference: scaling/reflection='auto' needs at least 3 training "
                                         f"demonstrations (leave-one-out), got {len(demos)}; give True or False")
+        if self.frame_fit == AUTO and len(demos) < 3:
+            raise InsufficientDataError(f"TPInference: frame_fit='auto' needs at least 3 training "
+                                        f"demonstrations (leave-one-out), got {len(demos)}; give 'match' or "
+                                        f"'likelihood'")
         self.axis_ = axis
+        self.held_yaw_ = {}  # the choices below run without it (a refit must not inherit the last one)
         issues = self._frame_issue_map(demos, scaling, reflection)
         reg_w, reg_p, choice = self._resolve_reg(demos, axis, issues)
-        self.similarity_choice_ = None
-        self.frame_fit_ = self.frame_fit
+        self.similarity_choice_ = self.frame_fit_choice_ = None
+        self.frame_fit_ = FRAME_FITS[0] if self.frame_fit == AUTO else self.frame_fit
         if any(auto):
             sim = self._choose_similarity(demos, float(reg_w), float(reg_p), auto)
             scaling, reflection = sim.scaling, sim.reflection
             self.similarity_choice_ = sim
+        if self.frame_fit == AUTO:
+            self.frame_fit_choice_ = self._choose_frame_fit(demos, scaling, reflection, float(reg_w), float(reg_p))
+            self.frame_fit_ = self.frame_fit_choice_.frame_fit
         self._fit_fixed(demos, scaling, reflection, float(reg_w), float(reg_p))
         self.reg_choice_ = choice
         self.held_yaw_ = mean_offsets([d.frames for d in demos], held, axis) if held else {}
@@ -431,20 +463,37 @@ class TPInference:
         i, mean, se = one_se_choice(scores)
         return SimilarityChoice(cands[i][0], cands[i][1], cands, scores, mean, se)
 
+    def _choose_frame_fit(self, demos: list[Demonstration], scaling: bool, reflection: bool, reg_w: float,
+                          reg_p: float) -> FrameFitChoice:
+        """Match or likelihood by leave-one-out robot RMSE, the one-standard-error rule (``frame_fit``)."""
+        scores = np.array([[self._loo_score(demos, k, scaling, reflection, reg_w, reg_p, frame_fit=ff,
+                                            against_true_frames=True)
+                            for k in range(len(demos))] for ff in FRAME_FITS])
+        i, mean, se = one_se_choice(scores)
+        return FrameFitChoice(FRAME_FITS[i], FRAME_FITS, scores, mean, se)
+
     def _loo_score(self, demos: list[Demonstration], k: int, scaling: bool, reflection: bool,
-                   reg_w: float, reg_p: float) -> float:
-        """Robot RMSE of held-out demonstration ``k`` under one Procrustes setting (inf if it fails)."""
+                   reg_w: float, reg_p: float, frame_fit: str | None = None,
+                   against_true_frames: bool = False) -> float:
+        """Robot RMSE of held-out demonstration ``k`` under one Procrustes setting and frame estimator
+        (None: ``frame_fit_``; inf if it fails): against its robot movement, or with
+        ``against_true_frames`` against the retrieval (eq 3.3-3.6) under its true frames, the error of
+        the frame inference alone (the held-out movement's own variability left out)."""
         held = demos[k]
         clone = copy.copy(self)
+        if frame_fit is not None:
+            clone.frame_fit_ = frame_fit
         given = {n: fr for n, fr in held.frames.items()
                  if n in self.robot_frames or n in self.human_frames
                  if n in self.loo_known or n not in self.human_frames}
         try:
             clone._fit_fixed(demos[:k] + demos[k + 1:], scaling, reflection, reg_w, reg_p)
             pred = clone.predict(held.human, given)
+            ref = held.robot if not against_true_frames else \
+                retrieve(clone.robot_model_, {n: held.frames[n] for n in clone.robot_model_.frame_names_})[0]
         except TPInferError:
             return float("inf")
-        return float(np.sqrt(np.mean(np.sum((pred.robot - held.robot) ** 2, axis=1))))
+        return float(np.sqrt(np.mean(np.sum((pred.robot - ref) ** 2, axis=1))))
 
     # -------------------------------------------------------------- predict
     def _require_fitted(self) -> None:

@@ -53,11 +53,19 @@ class Cuppile(ViaPointTask):
     known_frames = ("human", "robot", "robot_cup")
     #: The TP methods whose robot model sees the movement from the robot's cup too (the reach and
     #: grasp are fixed there, not in the seat frame, when the spot changes: Test 3).
-    robot_cup_methods: tuple[str, ...] = ("tp-em", "tp-ml")
+    robot_cup_methods: tuple[str, ...] = ("tp-em", "tp-ml", "tp-auto")
+    #: The TP methods that hold the round cup's yaw (``TPInference(held_yaw=...)``): the movement does
+    #: not show it (seeds 15-20, Test 2: every free-yaw failure had it 17-106 deg off; held 270/270).
+    #: Not tp-em and tp-ml, whose stored records are of the free fit.
+    held_yaw_methods: tuple[str, ...] = ("tp-auto",)
 
     def method_options(self, name: str) -> dict:
-        """Constructor keywords of the built-in method ``name``: tp-em's robot model gets ``robot_cup``."""
-        return {"robot_frames": ("robot", "robot_cup", "object")} if name in self.robot_cup_methods else {}
+        """Constructor keywords of the built-in method ``name``: the robot model gets ``robot_cup``; the
+        cup's yaw held at the human seat's plus the training offset."""
+        opts: dict = {"robot_frames": ("robot", "robot_cup", "object")} if name in self.robot_cup_methods else {}
+        if name in self.held_yaw_methods:
+            opts["held_yaw"] = {"object": "human"}
+        return opts
 
     def make_demo(self, setup: D.Setup, placement: D.Placement, k: int, rng: np.random.Generator,
                   var: D.Variability) -> Demonstration:

@@ -77,7 +77,7 @@ class Tower(ViaPointTask):
     cup_frame_methods: tuple[str, ...] = ("tp-em",)
     #: The TP methods whose robot model sees the robot's cup (``robot_cup``) and the pair's frame (the
     #: cup-frame methods too).
-    robot_cup_methods: tuple[str, ...] = ("tp-ml",)
+    robot_cup_methods: tuple[str, ...] = ("tp-ml", "tp-auto")
     #: Frames known at prediction time: the seats and the robot's own cup (``robot_cup``, at its spot with
     #: the robot seat's orientation; it differs between setups, Test 3). tp-em's robot model sees it.
     known_frames = ("human", "robot", "robot_cup")
