@@ -140,3 +140,23 @@ def test_auto_scores_the_frames_not_the_held_out_movement():
     assert np.all(frame_scores < movement)
     gap = lambda s: (s[0] - s[1]).mean() / s[1].std(ddof=1)  # noqa: E731
     assert gap(frame_scores) > 2 * gap(movement)
+
+
+def test_tower_error_budget_the_yaw_of_the_pair_does_not_move_the_release():
+    """scripts/frame_error_budget.py on one Tower episode: with the pair's true origin the task-point error
+    is the ceiling's whatever the inferred yaw (the release lies on the frame's vertical axis), and the
+    inferred height is part of the error (README, tp-ml's Tower error budget)."""
+    import importlib.util
+    from pathlib import Path
+
+    from scenarios.tasks import get_task
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "frame_error_budget.py"
+    spec = importlib.util.spec_from_file_location("frame_error_budget", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    b = mod.episode_budget(get_task("tower"), "tp-ml", "object", 0, 1, 1)
+    assert b["|yaw error| [deg]"] > 1.0 and b["origin error in height"] > 1.0
+    assert abs(b["true origin, inferred yaw"] - b["every frame true (ceiling)"]) < 1e-3
+    assert abs(b["true yaw, inferred origin"] - b["error"]) < 1e-3
+    assert b["inferred, true height"] < b["error"] - 0.1
