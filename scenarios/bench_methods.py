@@ -100,7 +100,8 @@ def bench_tp_gmm(quick: bool = False) -> dict[str, float]:
 
 
 def bench_tp_em(quick: bool = False) -> dict[str, float]:
-    """``tp_em_*``, ``tp_ml_*`` (fit, predict) and the tp-planar baseline on the same data (9 demos, T = 200).
+    """``tp_em_*``, ``tp_ml_*``, ``tp_auto_*`` (fit, predict) and the tp-planar baseline on the same data
+    (9 demos, T = 200); ``tp_auto_fit_ms`` includes its leave-one-out choice of the estimator.
 
     All as registered (yaw-only frames, λ by leave-one-out); ``tp_em_over_planar_predict``
     and ``tp_ml_over_planar_predict`` are ratios of predict medians measured in the same run.
@@ -112,7 +113,8 @@ def bench_tp_em(quick: bool = False) -> dict[str, float]:
     out = {}
     with threadpool_limits(limits=1):
         for key, cls, kw in (("tp_em", TPInferenceEM, {}), ("tp_planar", TPInference, {}),
-                             ("tp_ml", TPInferenceEM, {"frame_fit": "likelihood"})):
+                             ("tp_ml", TPInferenceEM, {"frame_fit": "likelihood"}),
+                             ("tp_auto", TPInferenceEM, {"frame_fit": "auto"})):
             model = cls(planar_axis="z", reg="auto", **kw).fit(train)
             out[f"{key}_fit_ms"] = median_ms(lambda c=cls, k=kw: c(planar_axis="z", reg="auto", **k).fit(train),
                                              repeats=max(3, reps // 30))

@@ -174,11 +174,13 @@ register_method("tp-ml", _tp("tp-ml", cls="TPInferenceEM", planar_axis="z", reg=
                 help="tp-em's DTW time alignment, then the frames of maximum likelihood under the human model's "
                      "product of Gaussians (all steps, a global yaw search, priors from the training frames) "
                      "instead of the thesis' match; yaw-only frames, lambda chosen in fit by leave-one-out")
-register_method("tp-auto", _tp("tp-auto", cls="TPInferenceEM", planar_axis="z", reg="auto", frame_fit="auto"),
+register_method("tp-auto", _tp("tp-auto", cls="TPInferenceEM", planar_axis="z", reg="auto", frame_fit="auto",
+                                reg_score="frames"),
                 color="navy", help="tp-em's DTW time alignment, then the frame estimator (tp-em's match or "
-                "tp-ml's likelihood) chosen in fit by leave-one-out on the training demonstrations (one-standard-"
-                "error rule, the match first); a task may hold a round object's yaw (Cuppile's cup); yaw-only "
-                "frames, lambda chosen in fit by leave-one-out")
+                "tp-ml's likelihood) and lambda chosen together in fit by leave-one-out on the training "
+                "demonstrations, each fold scored by its frame inference (the robot retrieval against the one "
+                "under the held-out true frames; one-standard-error rule, the match first); a task may hold a "
+                "round object's yaw (Cuppile's cup); yaw-only frames")
 register_method("tp-planar-true", _tp("tp-planar-true", planar_axis="z", reg="auto"), color="tab:gray",
                 true_frames=True,
                 help="a ceiling, not a method: tp-planar given the test demonstration's true task frames "

@@ -110,7 +110,7 @@ def _auto_on(task_name: str, position: int, k: int = 1):
 def test_auto_chooses_the_estimator_of_lower_leave_one_out_frame_error_both_ways(task_name, position, chosen):
     """Dev seed 0: Drink's round cup is matched better (tp-em 1.1 mm against tp-ml 2.8 mm, seeds 0-1), the
     Signature sheet's orientation found better by the likelihood (1.4 against 1.9 mm); tp-auto picks each,
-    and then predicts exactly what the registered method with that estimator predicts."""
+    and then predicts exactly what the registered method with that estimator predicts at tp-auto's λ."""
     from scenarios.methods import make_method
     from tpinfer.tp_inference import one_se_choice
 
@@ -123,6 +123,7 @@ def test_auto_chooses_the_estimator_of_lower_leave_one_out_frame_error_both_ways
     if task_name == "drink":
         assert fixed.model.robot_frames == auto.model.robot_frames
     fixed.model.human_frames, fixed.model.robot_frames = auto.model.human_frames, auto.model.robot_frames
+    fixed.model.reg = auto.model.reg_  # tp-auto's λ (chosen with the estimator), given
     a, b = auto.predict(test, known), fixed.fit(train).predict(test, known)
     assert np.array_equal(a.robot, b.robot)
 
@@ -160,3 +161,57 @@ def test_tower_error_budget_the_yaw_of_the_pair_does_not_move_the_release():
     assert abs(b["true origin, inferred yaw"] - b["every frame true (ceiling)"]) < 1e-3
     assert abs(b["true yaw, inferred origin"] - b["error"]) < 1e-3
     assert b["inferred, true height"] < b["error"] - 0.1
+
+
+@pytest.mark.parametrize("kw", [{"reg_score": "rmse"}, {"reg_score": None}, {"reg_score": "frames", "reg": 1e-4},
+                                {"reg_score": "frames", "reg": "auto", "reg_product": 1e-5}])
+def test_bad_reg_score_is_a_typed_error(kw):
+    rng = np.random.default_rng(0)
+    with pytest.raises(ParameterError, match="reg_score"):
+        TPInference(planar_axis="z", **{"reg": "auto", **kw}).fit([demo(rng) for _ in range(3)])
+
+
+def test_frames_score_chooses_a_smaller_lambda_on_tower_and_a_better_task_point():
+    """Tower, dev seed 0, position 1: scored by the frame inference, λ falls to the grid's bottom (the
+    held-out robot movement's RMSE, about 25 mm, hides the 1-2 mm frame errors that set λ's effect at the
+    task point) and tp-ml's task-point error falls (measured, seeds 0-1: 2.4 -> 1.0 mm median)."""
+    from scenarios import protocol as P
+    from scenarios.methods import make_method
+    from scenarios.protocol import resolve_task
+    from tpinfer import metrics
+    from tpinfer.tp_inference import FRAMES_REG_GRID
+
+    tower = resolve_task("tower")
+    errs = {"movement": [], "frames": []}
+    for k in (1, 2, 3, 4):
+        train, test = P.episode_split(tower, 1, k, "test2", 0)
+        known = P.known_frames(tower, test)
+        for score in errs:
+            b = make_method("tp-ml", tower, 0)
+            b.model.reg_score = score
+            b.fit(train)
+            m = b.model
+            if score == "frames":
+                assert m.reg_frame_scores_.shape == (1, len(FRAMES_REG_GRID), len(train))
+                assert m.reg_ == pytest.approx(FRAMES_REG_GRID[0] * m.reg_choice_.scale)
+                assert m.frame_fit_ == "likelihood" and m.frame_fit_choice_ is None
+            pred = b.predict(test, known)
+            errs[score].append(metrics.task_point_error(pred.robot, test.robot, int(tower.task_point(test))))
+    assert np.median(errs["frames"]) < 0.6 * np.median(errs["movement"])
+
+
+def test_frames_score_holds_the_yaw_in_every_fold():
+    """Cuppile's tp-auto holds the cup's yaw: in the leave-one-out both estimators then infer the same
+    frame, so their scores agree and the match (the simpler) is kept."""
+    from scenarios import protocol as P
+    from scenarios.methods import make_method
+    from scenarios.protocol import resolve_task
+
+    cuppile = resolve_task("cuppile")
+    train, _ = P.episode_split(cuppile, 1, 1, "test2", 0)
+    m = make_method("tp-auto", cuppile, 0).fit(train).model
+    assert m.reg_score == "frames" and m.held_yaw == {"object": "human"}
+    s = m.reg_frame_scores_
+    assert s.shape[0] == 2 and np.all(np.isfinite(s))
+    np.testing.assert_allclose(s[0], s[1], rtol=1e-6, atol=1e-9)
+    assert m.frame_fit_ == "match"

@@ -215,5 +215,5 @@ def test_bench_methods_reports_its_figures():
 
     figs = bench_methods(quick=True)  # raises if the small form and eq 4.2 disagree
     for key in ("promp_fit_ms", "promp_predict_ms", "dmp_fit_ms", "dmp_predict_ms", "tp_em_predict_ms",
-                "tp_ml_predict_ms", "tp_partial_predict_ms"):
+                "tp_ml_predict_ms", "tp_auto_fit_ms", "tp_auto_predict_ms", "tp_partial_predict_ms"):
         assert np.isfinite(figs[key]) and figs[key] > 0

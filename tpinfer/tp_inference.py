@@ -36,9 +36,9 @@ from tpinfer.frames import Frame
 from tpinfer.held_yaw import check_held_yaw, hold, mean_offsets
 from tpinfer.phase import estimate_phase_with, partial_observation, prefix_steps
 from tpinfer.procrustes import ProcrustesResult, frame_quality, planar_axis_index, similarity_fit
-from tpinfer.reg_rule import ProcrustesOptions, RegChoice, choose_reg
+from tpinfer.reg_rule import REG_GRID, ProcrustesOptions, RegChoice, choose_reg, local_scale
 from tpinfer.retrieval import retrieve_arrays
-from tpinfer.task_driven import THESIS_REG, TaskDrivenModel
+from tpinfer.task_driven import THESIS_REG, TaskDrivenModel, local_points
 from tpinfer.tp_partial import PartialTrace, Prior, infer_partial_frames, mean_frame
 
 #: The value of ``reg`` / ``reg_weights`` / ``reg_product`` (λ) and of ``scaling`` / ``reflection``
@@ -78,8 +78,9 @@ class FrameFitChoice:
     Attributes:
         frame_fit: the chosen estimator, one of :data:`FRAME_FITS`.
         candidates: the estimators compared, simplest (the thesis' match) first.
-        scores: (C, N) leave-one-out robot RMSE per candidate and held-out
-            demonstration, in the data's units (inf where the fold failed).
+        scores: (C, N) leave-one-out frame score per candidate and held-out demonstration: the
+            RMSE of the robot retrieval under the inferred frames against the retrieval under
+            the held-out demonstration's true frames, in the data's units (inf where the fold failed).
         mean, se: (C,) mean score and its standard error over the folds.
     """
 
@@ -88,6 +89,14 @@ class FrameFitChoice:
     scores: np.ndarray
     mean: np.ndarray
     se: np.ndarray
+
+
+#: What the leave-one-out of ``reg="auto"`` scores (``TPInference(reg_score=...)``): the held-out robot
+#: movement (:mod:`tpinfer.reg_rule`) or the frame inference (the retrieval under the true frames).
+REG_SCORE_CHOICES = ("movement", "frames")
+#: The factors c of λ = c · s² that ``reg_score="frames"`` compares (every other one of
+#: :data:`tpinfer.reg_rule.REG_GRID`: 1e-4 ... 1, a decade apart).
+FRAMES_REG_GRID: tuple[float, ...] = REG_GRID[::2]
 
 
 @dataclass(frozen=True)
@@ -240,8 +249,21 @@ class TPInference:
             does not show (a round cup): held at the reference frame's yaw plus the training
             demonstrations' mean relative yaw, only the origin fitted (:mod:`tpinfer.held_yaw`;
             ``info["held_yaw"]`` gives the yaw; the frame's residual and ``frame_quality`` stay those
-            of the free fit). None (default): every frame inferred whole. λ (``reg="auto"``) and
-            the ``"auto"`` Procrustes settings are chosen without it.
+            of the free fit). None (default): every frame inferred whole. λ (``reg="auto"`` with
+            ``reg_score="movement"``) and the ``"auto"`` Procrustes settings are chosen without it;
+            the frame score (``frame_fit="auto"``, ``reg_score="frames"``) holds it in every fold.
+        reg_score: what the leave-one-out of ``reg="auto"`` scores. ``"movement"`` (default,
+            :mod:`tpinfer.reg_rule`): the held-out robot movement's RMSE, the frames inferred by the
+            plain match. ``"frames"``: the frame inference itself, with this model's estimator
+            (``frame_fit``, alignment and EM included): each fold's robot retrieval against the
+            retrieval under the held-out demonstration's true frames, one λ shared by the weights and
+            the product, ``c`` in :data:`FRAMES_REG_GRID`; with ``frame_fit="auto"`` λ is chosen per
+            estimator and the estimators compared at their own λ. The held-out movement's RMSE is
+            mostly that movement's own variability (about 25 mm on Tower, against 1-2 mm of frame
+            error), so the movement score hardly sees the frames. Needs ``reg="auto"`` (and
+            ``reg_weights`` / ``reg_product`` None); ``reg_choice_`` then holds this search
+            (scores: the mean frame score of the chosen estimator) and ``reg_frame_scores_`` the
+            (estimators, λ, folds) scores.
 
     **Scaling and mirror by evidence.** With ``scaling`` and/or ``reflection`` set to
     ``"auto"``, λ is resolved first (with the rigid fit), then every candidate setting
@@ -303,6 +325,7 @@ class TPInference:
         loo_known: Sequence[str] = ("human", "robot"),
         frame_fit: str = "match",
         held_yaw: Mapping[str, str] | None = None,
+        reg_score: str = "movement",
     ) -> None:
         self.human_frames = human_frames
         self.robot_frames = robot_frames
@@ -317,6 +340,7 @@ class TPInference:
         self.loo_known = loo_known
         self.frame_fit = frame_fit
         self.held_yaw = held_yaw
+        self.reg_score = reg_score
 
     # ------------------------------------------------------------------ fit
     def _check_frame_params(self) -> None:
@@ -336,6 +360,12 @@ class TPInference:
             raise ParameterError("TPInference: planar_axis and reflection=True cannot be combined; choose one "
                                  "(reflection='auto' lets the training data decide a mirror about the axis)")
         fraction(self.gripper_threshold, "gripper_threshold", "TPInference")
+        if not isinstance(self.reg_score, str) or self.reg_score not in REG_SCORE_CHOICES:
+            raise ParameterError(f"TPInference: reg_score must be one of {REG_SCORE_CHOICES}, got {self.reg_score!r}")
+        if self.reg_score == "frames" and (self.reg != AUTO or self.reg_weights is not None
+                                           or self.reg_product is not None):
+            raise ParameterError("TPInference: reg_score='frames' scores the choice of reg='auto'; give reg='auto' "
+                                 "and leave reg_weights and reg_product None")
         if not isinstance(self.frame_fit, str) or self.frame_fit not in (*FRAME_FITS, AUTO):
             raise ParameterError(f"TPInference: frame_fit must be 'match' (the thesis), 'likelihood' or 'auto' "
                                  f"(chosen from the training demonstrations), got {self.frame_fit!r}")
@@ -413,14 +443,18 @@ class TPInference:
         self.axis_ = axis
         self.held_yaw_ = {}  # the choices below run without it (a refit must not inherit the last one)
         issues = self._frame_issue_map(demos, scaling, reflection)
-        reg_w, reg_p, choice = self._resolve_reg(demos, axis, issues)
-        self.similarity_choice_ = self.frame_fit_choice_ = None
+        self.similarity_choice_ = self.frame_fit_choice_ = self.reg_frame_scores_ = None
         self.frame_fit_ = FRAME_FITS[0] if self.frame_fit == AUTO else self.frame_fit
+        if self.reg_score == "frames":
+            choice = self._choose_reg_by_frames(demos, scaling, reflection)
+            reg_w = reg_p = choice.reg_weights
+        else:
+            reg_w, reg_p, choice = self._resolve_reg(demos, axis, issues)
         if any(auto):
             sim = self._choose_similarity(demos, float(reg_w), float(reg_p), auto)
             scaling, reflection = sim.scaling, sim.reflection
             self.similarity_choice_ = sim
-        if self.frame_fit == AUTO:
+        if self.frame_fit == AUTO and self.reg_score != "frames":
             self.frame_fit_choice_ = self._choose_frame_fit(demos, scaling, reflection, float(reg_w), float(reg_p))
             self.frame_fit_ = self.frame_fit_choice_.frame_fit
         self._fit_fixed(demos, scaling, reflection, float(reg_w), float(reg_p))
@@ -463,6 +497,40 @@ class TPInference:
         i, mean, se = one_se_choice(scores)
         return SimilarityChoice(cands[i][0], cands[i][1], cands, scores, mean, se)
 
+    def _choose_reg_by_frames(self, demos: list[Demonstration], scaling: bool, reflection: bool) -> RegChoice:
+        """λ (and with ``frame_fit="auto"`` the estimator) by the leave-one-out frame score (``reg_score``).
+
+        Sets ``frame_fit_``, ``frame_fit_choice_`` (with ``"auto"``) and ``reg_frame_scores_``.
+        """
+        if len(demos) < 3:
+            raise InsufficientDataError(f"TPInference: reg_score='frames' needs at least 3 training demonstrations "
+                                        f"(leave-one-out), got {len(demos)}")
+        frames = [d.frames for d in demos]
+        scale = local_scale(local_points(tuple(self.human_frames), np.stack([d.human for d in demos]), frames),
+                            local_points(tuple(self.robot_frames), np.stack([d.robot for d in demos]), frames))
+        if not (np.isfinite(scale) and scale > 0):
+            raise DegenerateInputError(f"TPInference: the training demonstrations do not vary in any frame (mean "
+                                       f"local variance {scale:g}); give reg a number")
+        grid = tuple(float(c) * scale for c in FRAMES_REG_GRID)
+        cands = FRAME_FITS if self.frame_fit == AUTO else (self.frame_fit,)
+        scores = np.array([[[self._loo_score(demos, k, scaling, reflection, lam, lam, frame_fit=ff,
+                                             against_true_frames=True) for k in range(len(demos))]
+                            for lam in grid] for ff in cands])  # (C, G, N)
+        means = np.where(np.all(np.isfinite(scores), axis=2), scores.mean(axis=2), np.inf)
+        if not np.any(np.isfinite(means)):
+            raise DegenerateInputError("TPInference: the frame inference failed on a leave-one-out fold for every "
+                                       "λ; give reg a number")
+        best = np.argmin(means, axis=1)  # each estimator's λ
+        i, mean, se = one_se_choice(scores[np.arange(len(cands)), best])
+        if self.frame_fit == AUTO:
+            self.frame_fit_choice_ = FrameFitChoice(cands[i], cands, scores[np.arange(len(cands)), best], mean, se)
+        self.frame_fit_ = cands[i]
+        self.reg_frame_scores_ = scores
+        lam = grid[int(best[i])]
+        table = np.full((len(grid), len(grid)), np.nan)
+        table[np.diag_indices(len(grid))] = means[i]
+        return RegChoice(lam, lam, scale, grid, grid, table)
+
     def _choose_frame_fit(self, demos: list[Demonstration], scaling: bool, reflection: bool, reg_w: float,
                           reg_p: float) -> FrameFitChoice:
         """Match or likelihood by leave-one-out robot RMSE, the one-standard-error rule (``frame_fit``)."""
@@ -478,7 +546,8 @@ class TPInference:
         """Robot RMSE of held-out demonstration ``k`` under one Procrustes setting and frame estimator
         (None: ``frame_fit_``; inf if it fails): against its robot movement, or with
         ``against_true_frames`` against the retrieval (eq 3.3-3.6) under its true frames, the error of
-        the frame inference alone (the held-out movement's own variability left out)."""
+        the frame inference alone (the held-out movement's own variability left out), with the
+        ``held_yaw`` frames held as in :meth:`predict` (their offsets from the other folds)."""
         held = demos[k]
         clone = copy.copy(self)
         if frame_fit is not None:
@@ -486,8 +555,11 @@ class TPInference:
         given = {n: fr for n, fr in held.frames.items()
                  if n in self.robot_frames or n in self.human_frames
                  if n in self.loo_known or n not in self.human_frames}
+        rest = demos[:k] + demos[k + 1:]
         try:
-            clone._fit_fixed(demos[:k] + demos[k + 1:], scaling, reflection, reg_w, reg_p)
+            clone._fit_fixed(rest, scaling, reflection, reg_w, reg_p)
+            spec = check_held_yaw(self.held_yaw, self.human_frames, self.axis_) if against_true_frames else {}
+            clone.held_yaw_ = mean_offsets([d.frames for d in rest], spec, self.axis_) if spec else {}
             pred = clone.predict(held.human, given)
             ref = held.robot if not against_true_frames else \
                 retrieve(clone.robot_model_, {n: held.frames[n] for n in clone.robot_model_.frame_names_})[0]
@@ -706,5 +778,5 @@ class TPInference:
         return estimate_phase_with(y, self.human_mean_, dt, self.human_duration_)
 
 
-__all__ = ["AUTO", "FRAME_FITS", "PartialObservation", "SimilarityChoice", "TPInference", "one_se_choice",
-           "prefix_steps", "retrieve"]
+__all__ = ["AUTO", "FRAMES_REG_GRID", "FRAME_FITS", "REG_SCORE_CHOICES", "FrameFitChoice", "PartialObservation",
+           "SimilarityChoice", "TPInference", "one_se_choice", "prefix_steps", "retrieve"]
