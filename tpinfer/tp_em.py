@@ -51,16 +51,17 @@ frame only, not a frame per cup: under the likelihood three rigidly linked frame
 determined only together (:class:`scenarios.tasks.tower.Tower`).
 
 **The estimator chosen from the training data** (``frame_fit="auto"``, registered as
-``tp-auto``): neither estimator is better on every task, and which one a task needs is
-visible in its training demonstrations. Leave-one-out, each fold scored by the distance
-between the robot retrieval under the inferred frames and the retrieval under the held-out
-demonstration's true frames (the frame inference's own error; scored against the held-out
-robot movement itself the two are not told apart, because that movement's variability,
-common to both, dominates: the match then won all 90 fits on Tower). The match is kept unless
-the likelihood is better by more than one standard error. Development seeds 0-1 (no physics,
-the script ``scripts/partial_accuracy.py --methods tp-auto``): the likelihood chosen in 56 of 90
-Tower fits (2.7 mm), 18 of 18 Signature fits (1.4 mm), the match in 89 of 90 Drink fits
-(1.1 mm).
+``tp-auto`` with ``reg_score="frames"``): neither estimator is better on every task, and
+which one a task needs is visible in its training demonstrations. Leave-one-out, each fold
+scored by the distance between the robot retrieval under the inferred frames and the
+retrieval under the held-out demonstration's true frames (the frame inference's own error;
+scored against the held-out robot movement itself the two are not told apart, because that
+movement's variability, common to both, dominates: the match then won all 90 fits on Tower).
+``reg_score="frames"`` chooses λ by the same score, per estimator, and the estimators are
+compared at their own λ; the match is kept unless the likelihood is better by more than one
+standard error. Development seeds 0-1 (no physics, ``scripts/partial_accuracy.py --methods
+tp-auto``): the likelihood chosen in 85 of 90 Tower fits (1.0 mm, against tp-ml's 2.4), the
+match in 87 of 90 Drink fits (1.2 mm); Signature 1.4 mm; Cuppile, its cup's yaw held, 0.6 mm.
 """
 
 from __future__ import annotations
