@@ -114,7 +114,7 @@ def bench_tp_em(quick: bool = False) -> dict[str, float]:
     with threadpool_limits(limits=1):
         for key, cls, kw in (("tp_em", TPInferenceEM, {}), ("tp_planar", TPInference, {}),
                              ("tp_ml", TPInferenceEM, {"frame_fit": "likelihood"}),
-                             ("tp_auto", TPInferenceEM, {"frame_fit": "auto"})):
+                             ("tp_auto", TPInferenceEM, {"frame_fit": "auto", "reg_score": "frames"})):
             model = cls(planar_axis="z", reg="auto", **kw).fit(train)
             out[f"{key}_fit_ms"] = median_ms(lambda c=cls, k=kw: c(planar_axis="z", reg="auto", **k).fit(train),
                                              repeats=max(3, reps // 30))

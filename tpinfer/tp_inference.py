@@ -241,10 +241,11 @@ class TPInference:
             keeps its better start, the match (:mod:`tpinfer.tp_partial`).
             λ (``reg="auto"``) is chosen with the match (:mod:`tpinfer.reg_rule`), ``"auto"``
             Procrustes settings with the estimator given. ``info["likelihood"]`` holds its trace.
-            ``"auto"``: chosen in :meth:`fit` by leave-one-out on the training demonstrations, as
-            ``scaling`` below (the match is the simpler candidate; the likelihood must beat it by
-            more than one standard error); ``frame_fit_`` is the estimator used,
-            ``frame_fit_choice_`` the :class:`FrameFitChoice`.
+            ``"auto"``: chosen in :meth:`fit` by leave-one-out on the training demonstrations, each
+            fold scored by its frame inference (the robot retrieval against the retrieval under the
+            held-out demonstration's true frames; see ``reg_score``), the match kept unless the
+            likelihood beats it by more than one standard error; ``frame_fit_`` is the estimator
+            used, ``frame_fit_choice_`` the :class:`FrameFitChoice`.
         held_yaw: ``{frame: reference frame}``, frames whose yaw about ``planar_axis`` the movement
             does not show (a round cup): held at the reference frame's yaw plus the training
             demonstrations' mean relative yaw, only the origin fitted (:mod:`tpinfer.held_yaw`;
@@ -441,7 +442,8 @@ class TPInference:
                                         f"demonstrations (leave-one-out), got {len(demos)}; give 'match' or "
                                         f"'likelihood'")
         self.axis_ = axis
-        self.held_yaw_ = {}  # the choices below run without it (a refit must not inherit the last one)
+        self.held_yaw_ = {}  # the movement-scored choices run without it, the frame score per fold; a refit
+        #                      must not inherit the last fit's
         issues = self._frame_issue_map(demos, scaling, reflection)
         self.similarity_choice_ = self.frame_fit_choice_ = self.reg_frame_scores_ = None
         self.frame_fit_ = FRAME_FITS[0] if self.frame_fit == AUTO else self.frame_fit
@@ -533,7 +535,8 @@ class TPInference:
 
     def _choose_frame_fit(self, demos: list[Demonstration], scaling: bool, reflection: bool, reg_w: float,
                           reg_p: float) -> FrameFitChoice:
-        """Match or likelihood by leave-one-out robot RMSE, the one-standard-error rule (``frame_fit``)."""
+        """Match or likelihood by the leave-one-out frame score at a given λ, the one-standard-error rule
+        (``frame_fit="auto"`` with ``reg_score="movement"``)."""
         scores = np.array([[self._loo_score(demos, k, scaling, reflection, reg_w, reg_p, frame_fit=ff,
                                             against_true_frames=True)
                             for k in range(len(demos))] for ff in FRAME_FITS])
