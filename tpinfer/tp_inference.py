@@ -261,7 +261,13 @@ class TPInference:
             the product, ``c`` in :data:`FRAMES_REG_GRID`; with ``frame_fit="auto"`` λ is chosen per
             estimator and the estimators compared at their own λ. The held-out movement's RMSE is
             mostly that movement's own variability (about 25 mm on Tower, against 1-2 mm of frame
-            error), so the movement score hardly sees the frames. Needs ``reg="auto"`` (and
+            error), so the movement score hardly sees the frames. What the frame score leaves out
+            is the retrieval's own error under the true frames, which λ sets too: a larger λ blends
+            the frames more, and the score does not see that cost. Here the λ it picks also gives
+            the smallest such error (Tower, dev seeds 0-1: 0.02 mm against 1.4 mm at the movement
+            rule's λ; ``scripts/frame_error_budget.py``), but that is a measurement on these tasks,
+            not a property of the score. Ties (no inferred frame) go to the smallest λ. Needs
+            ``reg="auto"`` (and
             ``reg_weights`` / ``reg_product`` None); ``reg_choice_`` then holds this search
             (scores: the mean frame score of the chosen estimator) and ``reg_frame_scores_`` the
             (estimators, λ, folds) scores.
