@@ -23,11 +23,7 @@ from scenarios import protocol as P
 from scenarios.methods import make_method
 from scenarios.tasks import get_task
 from tpinfer import Frame, metrics
-
-
-def yaw_of(frame: Frame) -> float:
-    """The frame's angle about z, in [rad]."""
-    return float(np.arctan2(frame.A[1, 0], frame.A[0, 0]))
+from tpinfer.held_yaw import yaw_of
 
 
 def episode_budget(task, method: str, frame: str, seed: int, position: int, demo: int) -> dict[str, float]:
@@ -44,7 +40,7 @@ def episode_budget(task, method: str, frame: str, seed: int, position: int, demo
         return 1e3 * float(metrics.task_point_error(p.robot, test.robot, idx))
 
     every = {n: test.frames[n] for n in pred.frames}
-    dyaw = (np.degrees(yaw_of(got) - yaw_of(true)) + 180.0) % 360.0 - 180.0
+    dyaw = (np.degrees(yaw_of(got.A, 2) - yaw_of(true.A, 2)) + 180.0) % 360.0 - 180.0
     return {
         "error": 1e3 * float(metrics.task_point_error(pred.robot, test.robot, idx)),
         "every frame true (ceiling)": err(every),

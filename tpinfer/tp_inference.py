@@ -505,6 +505,22 @@ class TPInference:
         i, mean, se = one_se_choice(scores)
         return SimilarityChoice(cands[i][0], cands[i][1], cands, scores, mean, se)
 
+    def _frame_scores(self, demos: list[Demonstration], scaling: bool, reflection: bool, cands: Sequence[str],
+                      regs: Sequence[tuple[float, float]]) -> np.ndarray:
+        """(C, G, N) leave-one-out frame scores of estimators ``cands`` x ``(λ_weights, λ_product)`` ``regs``."""
+        return np.array([[[self._loo_score(demos, k, scaling, reflection, w, p, frame_fit=ff, against_true_frames=True)
+                           for k in range(len(demos))] for w, p in regs] for ff in cands])
+
+    @staticmethod
+    def _pick_frame_fit(cands: Sequence[str], scores: np.ndarray) -> tuple[int, np.ndarray, FrameFitChoice]:
+        """Each estimator's best λ (lowest mean score; inf if a fold failed), then the estimator at its own λ by
+        the one-standard-error rule: (index, best λ index per estimator, the choice)."""
+        means = np.where(np.all(np.isfinite(scores), axis=2), scores.mean(axis=2), np.inf)
+        best = np.argmin(means, axis=1)
+        at_best = scores[np.arange(len(cands)), best]
+        i, mean, se = one_se_choice(at_best)
+        return i, best, FrameFitChoice(cands[i], tuple(cands), at_best, mean, se)
+
     def _choose_reg_by_frames(self, demos: list[Demonstration], scaling: bool, reflection: bool) -> RegChoice:
         """λ (and with ``frame_fit="auto"`` the estimator) by the leave-one-out frame score (``reg_score``).
 
@@ -521,33 +537,27 @@ class TPInference:
                                        f"local variance {scale:g}); give reg a number")
         grid = tuple(float(c) * scale for c in FRAMES_REG_GRID)
         cands = FRAME_FITS if self.frame_fit == AUTO else (self.frame_fit,)
-        scores = np.array([[[self._loo_score(demos, k, scaling, reflection, lam, lam, frame_fit=ff,
-                                             against_true_frames=True) for k in range(len(demos))]
-                            for lam in grid] for ff in cands])  # (C, G, N)
-        means = np.where(np.all(np.isfinite(scores), axis=2), scores.mean(axis=2), np.inf)
-        if not np.any(np.isfinite(means)):
+        scores = self._frame_scores(demos, scaling, reflection, cands, [(lam, lam) for lam in grid])
+        if not np.any(np.all(np.isfinite(scores), axis=2)):
             raise DegenerateInputError("TPInference: the frame inference failed on a leave-one-out fold for every "
                                        "λ; give reg a number")
-        best = np.argmin(means, axis=1)  # each estimator's λ
-        i, mean, se = one_se_choice(scores[np.arange(len(cands)), best])
+        i, best, choice = self._pick_frame_fit(cands, scores)
         if self.frame_fit == AUTO:
-            self.frame_fit_choice_ = FrameFitChoice(cands[i], cands, scores[np.arange(len(cands)), best], mean, se)
+            self.frame_fit_choice_ = choice
         self.frame_fit_ = cands[i]
         self.reg_frame_scores_ = scores
-        lam = grid[int(best[i])]
         table = np.full((len(grid), len(grid)), np.nan)
-        table[np.diag_indices(len(grid))] = means[i]
+        table[np.diag_indices(len(grid))] = np.where(np.all(np.isfinite(scores[i]), axis=1), scores[i].mean(axis=1),
+                                                     np.inf)
+        lam = grid[int(best[i])]
         return RegChoice(lam, lam, scale, grid, grid, table)
 
     def _choose_frame_fit(self, demos: list[Demonstration], scaling: bool, reflection: bool, reg_w: float,
                           reg_p: float) -> FrameFitChoice:
         """Match or likelihood by the leave-one-out frame score at a given λ, the one-standard-error rule
         (``frame_fit="auto"`` with ``reg_score="movement"``)."""
-        scores = np.array([[self._loo_score(demos, k, scaling, reflection, reg_w, reg_p, frame_fit=ff,
-                                            against_true_frames=True)
-                            for k in range(len(demos))] for ff in FRAME_FITS])
-        i, mean, se = one_se_choice(scores)
-        return FrameFitChoice(FRAME_FITS[i], FRAME_FITS, scores, mean, se)
+        return self._pick_frame_fit(FRAME_FITS, self._frame_scores(demos, scaling, reflection, FRAME_FITS,
+                                                                   [(reg_w, reg_p)]))[2]
 
     def _loo_score(self, demos: list[Demonstration], k: int, scaling: bool, reflection: bool,
                    reg_w: float, reg_p: float, frame_fit: str | None = None,
