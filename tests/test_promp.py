@@ -171,6 +171,27 @@ def test_partial_observation_conditions_on_observed_steps_only(demos):
     assert abs(auto.info["phase"] - 119 / 199) < 0.05
 
 
+@pytest.mark.parametrize("D", [2, 3])
+def test_partial_posterior_by_one_factorisation_equals_the_explicit_inverse(D):
+    """The partial observation's lean posterior (Cholesky factor, robot block by the triangular
+    inverse) gives the explicit inverse's means, step covariances and component likelihoods."""
+    rng = np.random.default_rng(20 + D)
+    train = [interaction(rng, pattern=i % 2, D=D) for i in range(12)]
+    model = InteractionProMP(n_components=2, random_state=0).fit(train)
+    y = interaction(rng, pattern=1, D=D).human[:90]
+    phi_o = model.basis(np.linspace(0.0, 0.45, y.shape[0]))
+    gram = phi_o.T @ phi_o
+    u = (phi_o.T @ y).T.reshape(-1) / model.obs_noise
+    lean, full = model._factorise(gram), model._precompute(phi_o, gram)
+    for a, b in zip(lean, full, strict=True):
+        np.testing.assert_allclose(model._posterior_mean(a, u), model._posterior_mean(b, u), rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(a["robot_cov"], b["robot_cov"], rtol=1e-9, atol=1e-14)
+        assert a["logdet"] == pytest.approx(b["logdet"], rel=1e-12)
+    yy, m = float(np.sum(y * y)), y.size
+    np.testing.assert_allclose(model._log_likelihoods(lean, u, yy, m), model._log_likelihoods(full, u, yy, m),
+                               rtol=1e-10)
+
+
 def test_bad_inputs_raise_typed_errors(demos):
     for bad in (0.0, -1e-5, float("nan"), "x"):
         with pytest.raises(ParameterError, match="obs_noise"):

@@ -75,4 +75,23 @@ def step_covariance(phi: np.ndarray, cov: np.ndarray) -> np.ndarray:
     return 0.5 * (out + np.swapaxes(out, 1, 2))
 
 
-__all__ = ["DEFAULT_OVERLAP", "default_width", "check_basis_params", "gaussian_basis", "step_covariance"]
+def step_covariance_sqrt(phi: np.ndarray, root: np.ndarray) -> np.ndarray:
+    """:func:`step_covariance` for ``cov = rootᵀ root`` given by its factor ``root`` (n, D·B).
+
+    ``[t, d, e] = Σ_k (root[k, d-block] φ_t)(root[k, e-block] φ_t)``: one product with the basis and
+    D (D + 1) / 2 dot products per step instead of the D² (B, B) blocks of ``cov`` (half the time at
+    B = 15); symmetric and positive semi-definite by construction.
+    """
+    T, B = phi.shape
+    n = root.shape[0]
+    D = root.shape[1] // B
+    z = np.ascontiguousarray((phi @ root.reshape(n * D, B).T).reshape(T, n, D).transpose(2, 0, 1))  # [d, t, k]
+    out = np.empty((T, D, D))
+    for d in range(D):
+        for e in range(d, D):
+            out[:, d, e] = out[:, e, d] = np.einsum("tk,tk->t", z[d], z[e])
+    return out
+
+
+__all__ = ["DEFAULT_OVERLAP", "default_width", "check_basis_params", "gaussian_basis", "step_covariance",
+           "step_covariance_sqrt"]

@@ -51,6 +51,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
+from scipy.linalg.lapack import dpotrf, dtrtri
 
 from tpinfer._validate import (
     as_float_array,
@@ -62,7 +63,7 @@ from tpinfer._validate import (
     require_finite,
     require_finite_result,
 )
-from tpinfer.basis import check_basis_params, gaussian_basis, step_covariance
+from tpinfer.basis import check_basis_params, gaussian_basis, step_covariance, step_covariance_sqrt
 from tpinfer.demonstration import Demonstration, Prediction, as_demo_list, check_demonstrations, gripper_schedule
 from tpinfer.errors import (
     DegenerateInputError,
@@ -89,20 +90,44 @@ def as_generator(random_state) -> np.random.Generator:
 
 def _chol_inv_logdet(mat: np.ndarray, what: str) -> tuple[np.ndarray, float]:
     """Inverse and log-determinant of a symmetric positive definite matrix via Cholesky."""
+    c, logdet = _chol_logdet(mat, what)
+    inv = cho_solve(c, np.eye(mat.shape[0]))
+    return 0.5 * (inv + inv.T), logdet
+
+
+def _chol_logdet(mat: np.ndarray, what: str) -> tuple[tuple[np.ndarray, bool], float]:
+    """Lower Cholesky factor (``scipy.linalg.cho_factor``'s form) and log-determinant of a symmetric
+    positive definite matrix; a typed error that says what to change when it is not one."""
     try:
         c = cho_factor(mat, lower=True)
     except np.linalg.LinAlgError:
-        scale = float(np.max(np.abs(np.diag(mat))))
-        raise DegenerateInputError(
-            f"{what} is not positive definite (largest diagonal entry {scale:.3g}); increase cov_reg or "
-            "obs_noise, or rescale the data if they are far from metres"
-        ) from None
+        raise _not_positive_definite(mat, what) from None
     except ValueError:  # inf or NaN entries: an overflow upstream
-        raise NonFiniteError(
-            f"{what} overflowed to inf/NaN; rescale the data (positions in metres) or increase obs_noise"
-        ) from None
-    inv = cho_solve(c, np.eye(mat.shape[0]))
-    return 0.5 * (inv + inv.T), 2.0 * float(np.sum(np.log(np.diag(c[0]))))
+        raise _overflowed(what) from None
+    return c, 2.0 * float(np.sum(np.log(np.diag(c[0]))))
+
+
+def _cholesky_lower(mat: np.ndarray, what: str) -> np.ndarray:
+    """:func:`_chol_logdet`'s factor as a plain lower-triangular array (zeros above the diagonal), by
+    LAPACK's ``potrf`` called directly: the same factorisation without scipy's per-call wrapping."""
+    if not np.isfinite(mat).all():
+        raise _overflowed(what)
+    L, info = dpotrf(mat, lower=1, clean=1)
+    if info != 0:
+        raise _not_positive_definite(mat, what)
+    return L
+
+
+def _not_positive_definite(mat: np.ndarray, what: str) -> DegenerateInputError:
+    scale = float(np.max(np.abs(np.diag(mat))))
+    return DegenerateInputError(
+        f"{what} is not positive definite (largest diagonal entry {scale:.3g}); increase cov_reg or "
+        "obs_noise, or rescale the data if they are far from metres"
+    )
+
+
+def _overflowed(what: str) -> NonFiniteError:
+    return NonFiniteError(f"{what} overflowed to inf/NaN; rescale the data (positions in metres) or increase obs_noise")
 
 
 def condition_weights(
@@ -288,7 +313,8 @@ class InteractionProMP:
         return np.kron(np.eye(self.dim_), gram_b) / self._sigma2
 
     def _precompute(self, phi: np.ndarray, gram_b: np.ndarray) -> list[dict]:
-        """Per component: posterior covariance and gains for an observation with basis ``phi``."""
+        """Per component: posterior covariance and gains for an observation with basis ``phi``
+        (the full observation's cache, built once and applied to every predict)."""
         D, B = self.dim_, int(self.n_basis)
         nh = D * B
         g_h = self._human_gram(gram_b)
@@ -308,6 +334,44 @@ class InteractionProMP:
             })
         return out
 
+    def _factorise(self, gram_b: np.ndarray) -> list[dict]:
+        """Per component: the posterior of an observation with Gram matrix ``gram_b = Φ_oᵀ Φ_o``,
+        as a Cholesky factor (a partial observation's, used once).
+
+        Nothing of size n x n is inverted: the posterior mean is one solve with the factor
+        (:meth:`_posterior_mean`); with the lower factor ``L`` of ``Λ`` (human block first),
+        the robot block of ``Λ⁻¹`` is ``L_rr⁻ᵀ L_rr⁻¹``, so its per-step covariance is
+        :func:`tpinfer.basis.step_covariance_sqrt` of the triangular inverse ``L_rr⁻¹``. The same
+        numbers as :meth:`_precompute` up to rounding (tests/test_promp.py).
+        """
+        D, B = self.dim_, int(self.n_basis)
+        nh = D * B
+        gram_s = gram_b / self._sigma2
+        out = []
+        for k in range(len(self.priors_)):
+            lam = self._prec[k].copy()
+            for d in range(D):  # + Hᵀ H / σ²: block diagonal in the human block
+                lam[d * B:(d + 1) * B, d * B:(d + 1) * B] += gram_s
+            L = _cholesky_lower(lam, f"InteractionProMP: posterior precision of component {k}")
+            inv_rr, _ = dtrtri(L[nh:, nh:], lower=1)  # L_rr⁻¹ (lower; L_rr is non-singular, L being a factor)
+            out.append({
+                "chol": (L, True),
+                "logdet": 2.0 * float(np.sum(np.log(np.diagonal(L)))),
+                "prior_info": self._prec[k] @ self.weight_mean_[k],
+                "robot_cov": step_covariance_sqrt(self._phi, inv_rr),
+                "gram_s": gram_s,
+            })
+        return out
+
+    @staticmethod
+    def _posterior_mean(c: dict, u: np.ndarray) -> np.ndarray:
+        """``Σ^new (Σ⁻¹ μ + Hᵀ D / σ²)`` of one component's cache entry, ``u = Hᵀ D / σ²`` (human block)."""
+        if "gain" in c:
+            return c["offset"] + c["gain"] @ u
+        rhs = c["prior_info"].copy()
+        rhs[:u.shape[0]] += u
+        return cho_solve(c["chol"], rhs, check_finite=False)
+
     # ---------------------------------------------------------------- predict
     def _observe(self, human, phase, who: str, sample_dt: float | None = None
                  ) -> tuple[np.ndarray, float, list[dict], np.ndarray]:
@@ -326,7 +390,7 @@ class InteractionProMP:
         else:
             frac = self._phase_value(phase, y, sample_dt)
             phi_o = self.basis(np.linspace(0.0, frac, y.shape[0]))
-            cache = self._precompute(phi_o, phi_o.T @ phi_o)
+            cache = self._factorise(phi_o.T @ phi_o)
         u = (phi_o.T @ y).T.reshape(-1) / self._sigma2  # Hᵀ D / σ², human block (D·B,)
         require_finite_result(u, f"InteractionProMP.{who}: Hᵀ D / obs_noise")
         return y, frac, cache, u
@@ -359,7 +423,7 @@ class InteractionProMP:
         y, frac, cache, u = self._observe(human, phase, "predict", sample_dt)
         D, B = self.dim_, int(self.n_basis)
         nh = D * B
-        post_means = [c["offset"] + c["gain"] @ u for c in cache]
+        post_means = [self._posterior_mean(c, u) for c in cache]
         K = len(cache)
         if K == 1:
             resp = np.ones(1)
@@ -445,10 +509,18 @@ class InteractionProMP:
         out = np.empty(len(cache))
         for k, c in enumerate(cache):
             mu_h = self.weight_mean_[k][:nh]
-            hr = u - c["g_h"] @ mu_h  # Hᵀ (D - H μ) / σ², human block
-            rr = yy - 2.0 * self._sigma2 * (u @ mu_h) + self._sigma2 * (mu_h @ c["g_h"] @ mu_h)  # |D - Hμ|²
-            gain_h = c["cov"][:nh, :nh]
-            maha = rr / self._sigma2 - hr @ gain_h @ hr
+            if "g_h" in c:
+                g_mu = c["g_h"] @ mu_h
+            else:  # the block diagonal Hᵀ H / σ² applied per dimension
+                g_mu = (mu_h.reshape(self.dim_, -1) @ c["gram_s"]).reshape(-1)
+            hr = u - g_mu  # Hᵀ (D - H μ) / σ², human block
+            rr = yy - 2.0 * self._sigma2 * (u @ mu_h) + self._sigma2 * (mu_h @ g_mu)  # |D - Hμ|²
+            if "cov" in c:
+                quad = hr @ c["cov"][:nh, :nh] @ hr
+            else:  # hrᵀ (Λ⁻¹)_hh hr by one solve
+                quad = hr @ cho_solve(c["chol"], np.concatenate([hr, np.zeros(c["prior_info"].shape[0] - nh)]),
+                                      check_finite=False)[:nh]
+            maha = rr / self._sigma2 - quad
             logdet = m_obs * np.log(self._sigma2) + self._logdet[k] + c["logdet"]  # c["logdet"]: log det Λ
             out[k] = -0.5 * (maha + logdet + m_obs * np.log(2.0 * np.pi))
         return out
