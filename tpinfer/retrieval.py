@@ -12,6 +12,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from tpinfer.frames import Frame
+from tpinfer.small_linalg import inv_sym
 
 
 def retrieve_arrays(frame_names: Sequence[str], means: np.ndarray, precisions: np.ndarray,
@@ -32,6 +33,11 @@ def retrieve_arrays(frame_names: Sequence[str], means: np.ndarray, precisions: n
     As λ → 0 the retrieval reproduces the exact frame; with the thesis' λ = 1e-3 m²
     and c of a few cm² it moves a noticeable fraction of the gap.
 
+    The fused precision is inverted in closed form (:func:`tpinfer.small_linalg.inv_sym`, the
+    adjugate, D <= 3; LAPACK for larger D): a per-matrix LAPACK call was half of the retrieval's
+    time. The two agree to rounding at the condition numbers of eq 3.1's regularised precisions
+    (tests/test_small_linalg.py).
+
     Args:
         frame_names: the F frame names, in the order of ``means``.
         means: (F, T, D) local means; precisions: (F, T, D, D) local precisions.
@@ -39,20 +45,27 @@ def retrieve_arrays(frame_names: Sequence[str], means: np.ndarray, precisions: n
     Returns:
         mean (T, D), covariance (T, D, D), in the data's units (squared).
     """
+    return fuse(frame_names, means, precisions, {name: (frames[name].A, frames[name].b) for name in frame_names})
+
+
+def fuse(frame_names: Sequence[str], means: np.ndarray, precisions: np.ndarray,
+         frames: Mapping[str, tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`retrieve_arrays` with every frame given as its ``(A, b)`` pair (no :class:`Frame` built)."""
     prec_sum = None
     info = None
     for f, name in enumerate(frame_names):
-        fr = frames[name]
-        a_inv = np.linalg.inv(fr.A)
+        A, b = frames[name]
+        a_inv = np.linalg.inv(A)
         prec = a_inv.T @ precisions[f] @ a_inv  # (T, D, D)
-        mu = means[f] @ fr.A.T + fr.b  # (T, D)
+        mu = means[f] @ A.T + b  # (T, D)
         contrib = np.einsum("tij,tj->ti", prec, mu)
         prec_sum = prec if prec_sum is None else prec_sum + prec
         info = contrib if info is None else info + contrib
-    cov = np.linalg.inv(prec_sum)
-    cov = 0.5 * (cov + np.swapaxes(cov, -1, -2))
+    cov = inv_sym(prec_sum)  # D <= 3: symmetric by construction (the upper triangle's cofactors)
+    if cov.shape[-1] > 3:
+        cov = 0.5 * (cov + np.swapaxes(cov, -1, -2))
     mean = np.einsum("tij,tj->ti", cov, info)
     return mean, cov
 
 
-__all__ = ["retrieve_arrays"]
+__all__ = ["fuse", "retrieve_arrays"]

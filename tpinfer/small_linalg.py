@@ -7,9 +7,8 @@ element-wise operation per cofactor, costs a few ns per matrix. The retrieval
 precisions per prediction. The matrices here are symmetric positive definite
 (regularised covariances and precisions, eq 3.1, condition numbers around 1e4):
 up to a condition number of 1e6 the adjugate agrees with ``numpy.linalg.inv``
-to a relative 1e-8 (tests/test_small_linalg.py); D > 3 goes to numpy. Used by
-the partial-observation search only: the full-observation retrieval keeps
-LAPACK, so its results stay bit for bit.
+to a relative 1e-8 (tests/test_small_linalg.py); D > 3 goes to numpy. The
+retrieval (:func:`tpinfer.retrieval.fuse`) and the partial-observation search use it.
 
 **Component-first stacks** (``*_cf``): a stack of 3 x 3 matrices stored as
 (3, 3, ...) and of vectors as (3, ...), the stack's own axes last. Each
