@@ -20,6 +20,7 @@ the weighted cross-covariance ``M = Σ_n w_n ỹ_n x̃_nᵀ = U S Vᵀ`` the opt
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -196,8 +197,8 @@ def procrustes_normalized(
             f"procrustes: the points are too large (values up to {big:.3g}): their weighted variances "
             f"({var_x:.3g}, {var_y:.3g}) overflow float64; rescale the points (e.g. positions in metres)"
         )
-    for var, pts, which in ((var_x, X, "source"), (var_y, Y, "target")):
-        msq = float(w @ np.einsum("nd,nd->n", pts, pts))
+    for var, mu, which in ((var_x, mu_x, "source"), (var_y, mu_y, "target")):
+        msq = var + float(mu @ mu)  # Σ w ||x||² (Σ w = 1)
         if var <= SPREAD_RTOL**2 * (1.0 + msq):
             raise DegenerateInputError(
                 f"procrustes: all positively weighted {which} points are (nearly) equal "
@@ -224,20 +225,21 @@ def procrustes_normalized(
             A = (U * corr) @ Vt
     else:
         i, j = [k for k in range(3) if k != axis]
-        c = M[i, i] + M[j, j]
-        s_ = M[j, i] - M[i, j]
-        if np.hypot(c, s_) <= tol:
+        m = M.tolist()
+        c = m[i][i] + m[j][j]
+        s_ = m[j][i] - m[i][j]
+        if math.hypot(c, s_) <= tol:
             raise DegenerateInputError(
                 f"procrustes: the points leave the rotation about axis {'xyz'[axis]!r} undetermined "
                 "(their projections onto the plane are all equal, or the source or target does not "
                 "move across that plane); give points that spread across the plane"
             )
-        S = plane_singular_values(M[i, i], M[i, j], M[j, i], M[j, j])
-        theta = np.arctan2(s_, c)
+        S = plane_singular_values(m[i][i], m[i][j], m[j][i], m[j][j])
+        theta = math.atan2(s_, c)
         A = np.eye(3)
-        A[i, i] = A[j, j] = np.cos(theta)
-        A[j, i] = np.sin(theta)
-        A[i, j] = -np.sin(theta)
+        A[i, i] = A[j, j] = math.cos(theta)
+        A[j, i] = math.sin(theta)
+        A[i, j] = -math.sin(theta)
     if scaling:
         scale = float(np.sum(A * M)) / var_x  # eq 2.12: tr(Aᵀ M) / Σ w ||x̃||²
         if not scale > 0:
@@ -255,8 +257,8 @@ def procrustes_normalized(
 
 def plane_singular_values(a: float, b: float, c: float, d: float) -> np.ndarray:
     """Descending singular values of ``[[a, b], [c, d]]`` in closed form (no SVD call)."""
-    p = np.hypot(a + d, c - b)
-    q = np.hypot(a - d, b + c)
+    p = math.hypot(a + d, c - b)
+    q = math.hypot(a - d, b + c)
     return np.array([0.5 * (p + q), 0.5 * abs(p - q)])
 
 

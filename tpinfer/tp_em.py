@@ -130,9 +130,11 @@ def dtw_align(observed: np.ndarray, reference: np.ndarray, window: int) -> tuple
                                   use_c=True, window=int(window))
     path = np.fromiter(itertools.chain.from_iterable(pairs), dtype=np.intp, count=2 * len(pairs))
     i, j = path[0::2], path[1::2]
-    T, D = reference.shape
-    count = np.bincount(j, minlength=T).astype(np.float64)
-    aligned = np.stack([np.bincount(j, weights=observed[i, d], minlength=T) for d in range(D)], axis=1)
+    T = reference.shape[0]
+    # the path runs through every j = 0 .. T-1 in order: its pairs of one j are one contiguous run
+    starts = np.flatnonzero(np.diff(j, prepend=-1))
+    count = np.diff(starts, append=j.shape[0])
+    aligned = np.add.reduceat(observed[i], starts, axis=0)
     scale = (T - 1) / max(observed.shape[0] - 1, 1)
     return aligned / count[:, None], int(np.max(np.abs(i * scale - j)))
 
@@ -313,14 +315,14 @@ def em_match(X: np.ndarray, Y: np.ndarray, w: np.ndarray, start: ProcrustesResul
     X1, Yw = np.hstack([X, np.ones((T, 1))]) * root_c, Y * root_c
     csq = _weighted_sq_residuals(fit, X1, Yw)
     loglik, r = _e_step(csq, log_c, kappa, pi, log_u, D)
-    history, converged, it, used = [loglik], False, 0, c
+    history, converged, it, used = [loglik], False, 0, r
     while it < max_iter:
         sums = (r @ mom.G).tolist()
         if not sums[n - 1] > 0:  # every point an outlier (responsibilities underflowed): keep the last fit
             break
         it += 1
         new = _m_step(mom, sums, scaling, reflection, axis)
-        used = r * c
+        used = r
         csq = _weighted_sq_residuals(new, X1, Yw)
         r_sum = sums[n]
         kappa = max(float(r @ csq) / (D * r_sum), floor)  # Σ r c ||e||² / (D Σ r)
@@ -334,8 +336,8 @@ def em_match(X: np.ndarray, Y: np.ndarray, w: np.ndarray, start: ProcrustesResul
             break
     if it == 0:
         return start, EMTrace(0, False, tuple(history), pi, kappa, r)
-    # the weighted residual Σ wn ||e||² = Σ r c ||e||² / Σ r c of the last M-step's weights
-    residual = float(used @ (csq / c)) / float(used.sum())
+    # the weighted residual Σ wn ||e||² = Σ r c ||e||² / Σ r c of the last M-step's weights (r = used)
+    residual = float(used @ csq) / sums[n - 1]
     res = ProcrustesResult(np.array(fit.A).reshape(D, D), np.array(fit.b), fit.scale, residual,
                            _singular_values(np.array(fit.M).reshape(D, D), axis))
     return res, EMTrace(it, converged, tuple(history), pi, kappa, r)
@@ -348,12 +350,11 @@ def _e_step(csq: np.ndarray, half_d_log_c: np.ndarray, kappa: float, pi: float, 
     ``half_d_log_c``: ``D/2 · log c_t``, computed once per match (module docstring).
     """
     const = math.log(pi) - 0.5 * D * math.log(2.0 * math.pi * kappa)
-    log_in = csq * (-0.5 / kappa)
+    log_in = csq * (-0.5 / kappa)  # minus const, which is added to the sum once
     log_in += half_d_log_c
-    log_in += const
-    tot = np.logaddexp(log_in, math.log1p(-pi) + log_u)
+    tot = np.logaddexp(log_in, math.log1p(-pi) + log_u - const)
     r = np.exp(np.subtract(log_in, tot, out=log_in), out=log_in)
-    return float(tot.sum()), r
+    return float(tot.sum()) + csq.shape[0] * const, r
 
 
 class TPInferenceEM(TPInference):
