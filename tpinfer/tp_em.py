@@ -296,8 +296,9 @@ def em_match(X: np.ndarray, Y: np.ndarray, w: np.ndarray, start: ProcrustesResul
         the final fit (with the singular values of its weighted cross-covariance and its
         weighted residual under the final weights ``r_t c_t``) and its :class:`EMTrace`.
 
-    Every iteration is two products with the moments of :class:`_Moments` (T rows): ``r @ G``
-    for the M-step and ``G @ coef`` for the E-step's log-densities ``log π N(y_t | ...)``.
+    Every iteration is one product ``r @ G`` with the moments of :class:`_Moments` for the
+    M-step, one for the residuals (:func:`_weighted_sq_residuals`) and the E-step's few
+    element-wise operations over the T steps (:func:`_e_step`).
     """
     T, D = X.shape
     n = _n_feats(D)
