@@ -184,9 +184,12 @@ def test_partial_posterior_by_one_factorisation_equals_the_explicit_inverse(D):
     u = (phi_o.T @ y).T.reshape(-1) / model.obs_noise
     lean, full = model._factorise(gram), model._precompute(phi_o, gram)
     for a, b in zip(lean, full, strict=True):
-        np.testing.assert_allclose(model._posterior_mean(a, u), model._posterior_mean(b, u), rtol=1e-10, atol=1e-12)
-        np.testing.assert_allclose(a["robot_cov"], b["robot_cov"], rtol=1e-9, atol=1e-14)
-        assert a["logdet"] == pytest.approx(b["logdet"], rel=1e-12)
+        np.testing.assert_allclose(a.mean(u), b.mean(u), rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(a.robot_cov, b.robot_cov, rtol=1e-9, atol=1e-14)
+        assert a.logdet == pytest.approx(b.logdet, rel=1e-12)
+        r = rng.normal(size=u.shape[0])
+        np.testing.assert_allclose(a.human_gram(r), b.human_gram(r), rtol=1e-12)
+        assert a.human_quad(r) == pytest.approx(b.human_quad(r), rel=1e-10)
     yy, m = float(np.sum(y * y)), y.size
     np.testing.assert_allclose(model._log_likelihoods(lean, u, yy, m), model._log_likelihoods(full, u, yy, m),
                                rtol=1e-10)

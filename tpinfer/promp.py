@@ -73,6 +73,7 @@ from tpinfer.errors import (
     ShapeError,
 )
 from tpinfer.phase import dtw_prefix_costs, dtw_prefix_costs_with_velocity
+from tpinfer.weight_posterior import ExplicitPosterior, FactoredPosterior
 
 
 def as_generator(random_state) -> np.random.Generator:
@@ -312,9 +313,9 @@ class InteractionProMP:
         """Hᵀ H / σ² restricted to the human block (D·B, D·B): block diagonal of ΦᵀΦ / σ²."""
         return np.kron(np.eye(self.dim_), gram_b) / self._sigma2
 
-    def _precompute(self, phi: np.ndarray, gram_b: np.ndarray) -> list[dict]:
-        """Per component: posterior covariance and gains for an observation with basis ``phi``
-        (the full observation's cache, built once and applied to every predict)."""
+    def _precompute(self, phi: np.ndarray, gram_b: np.ndarray) -> list[ExplicitPosterior]:
+        """Per component: the posterior of an observation with basis ``phi`` by its covariance
+        (the full observation's, built once at fit and applied to every predict)."""
         D, B = self.dim_, int(self.n_basis)
         nh = D * B
         g_h = self._human_gram(gram_b)
@@ -324,26 +325,14 @@ class InteractionProMP:
             lam[:nh, :nh] += g_h
             post_cov, prec_logdet = _chol_inv_logdet(lam, f"InteractionProMP: posterior precision of component {k}")
             prior_info = self._prec[k] @ self.weight_mean_[k]
-            out.append({
-                "cov": post_cov,
-                "logdet": prec_logdet,  # log det of the posterior precision Λ (not of its inverse)
-                "offset": post_cov @ prior_info,  # Σ^new Σ⁻¹ μ
-                "gain": np.ascontiguousarray(post_cov[:, :nh]),  # times Hᵀ D / σ²
-                "robot_cov": step_covariance(self._phi, post_cov[nh:, nh:]),
-                "g_h": g_h,
-            })
+            out.append(ExplicitPosterior(
+                cov=post_cov, offset=post_cov @ prior_info, gain=np.ascontiguousarray(post_cov[:, :nh]), g_h=g_h,
+                logdet=prec_logdet, robot_cov=step_covariance(self._phi, post_cov[nh:, nh:])))
         return out
 
-    def _factorise(self, gram_b: np.ndarray) -> list[dict]:
-        """Per component: the posterior of an observation with Gram matrix ``gram_b = Φ_oᵀ Φ_o``,
-        as a Cholesky factor (a partial observation's, used once).
-
-        Nothing of size n x n is inverted: the posterior mean is one solve with the factor
-        (:meth:`_posterior_mean`); with the lower factor ``L`` of ``Λ`` (human block first),
-        the robot block of ``Λ⁻¹`` is ``L_rr⁻ᵀ L_rr⁻¹``, so its per-step covariance is
-        :func:`tpinfer.basis.step_covariance_sqrt` of the triangular inverse ``L_rr⁻¹``. The same
-        numbers as :meth:`_precompute` up to rounding (tests/test_promp.py).
-        """
+    def _factorise(self, gram_b: np.ndarray) -> list[FactoredPosterior]:
+        """Per component: the posterior of an observation with Gram matrix ``gram_b = Φ_oᵀ Φ_o``
+        by its Cholesky factor (a partial observation's, used once; :mod:`tpinfer.weight_posterior`)."""
         D, B = self.dim_, int(self.n_basis)
         nh = D * B
         gram_s = gram_b / self._sigma2
@@ -354,23 +343,10 @@ class InteractionProMP:
                 lam[d * B:(d + 1) * B, d * B:(d + 1) * B] += gram_s
             L = _cholesky_lower(lam, f"InteractionProMP: posterior precision of component {k}")
             inv_rr, _ = dtrtri(L[nh:, nh:], lower=1)  # L_rr⁻¹ (lower; L_rr is non-singular, L being a factor)
-            out.append({
-                "chol": (L, True),
-                "logdet": 2.0 * float(np.sum(np.log(np.diagonal(L)))),
-                "prior_info": self._prec[k] @ self.weight_mean_[k],
-                "robot_cov": step_covariance_sqrt(self._phi, inv_rr),
-                "gram_s": gram_s,
-            })
+            out.append(FactoredPosterior(
+                chol=L, prior_info=self._prec[k] @ self.weight_mean_[k], gram_s=gram_s,
+                logdet=2.0 * float(np.sum(np.log(np.diagonal(L)))), robot_cov=step_covariance_sqrt(self._phi, inv_rr)))
         return out
-
-    @staticmethod
-    def _posterior_mean(c: dict, u: np.ndarray) -> np.ndarray:
-        """``Σ^new (Σ⁻¹ μ + Hᵀ D / σ²)`` of one component's cache entry, ``u = Hᵀ D / σ²`` (human block)."""
-        if "gain" in c:
-            return c["offset"] + c["gain"] @ u
-        rhs = c["prior_info"].copy()
-        rhs[:u.shape[0]] += u
-        return cho_solve(c["chol"], rhs, check_finite=False)
 
     # ---------------------------------------------------------------- predict
     def _observe(self, human, phase, who: str, sample_dt: float | None = None
@@ -423,7 +399,7 @@ class InteractionProMP:
         y, frac, cache, u = self._observe(human, phase, "predict", sample_dt)
         D, B = self.dim_, int(self.n_basis)
         nh = D * B
-        post_means = [self._posterior_mean(c, u) for c in cache]
+        post_means = [c.mean(u) for c in cache]
         K = len(cache)
         if K == 1:
             resp = np.ones(1)
@@ -434,10 +410,10 @@ class InteractionProMP:
         robot_w = [m[nh:].reshape(D, B).T for m in post_means]
         means = np.stack([self._phi @ w for w in robot_w])  # (K, T, D)
         if K == 1:
-            mean, cov = means[0], cache[0]["robot_cov"].copy()
+            mean, cov = means[0], cache[0].robot_cov.copy()
         else:
             mean = np.einsum("k,ktd->td", resp, means)
-            second = np.einsum("k,ktde->tde", resp, np.stack([c["robot_cov"] for c in cache]))
+            second = np.einsum("k,ktde->tde", resp, np.stack([c.robot_cov for c in cache]))
             second += np.einsum("k,ktd,kte->tde", resp, means, means)
             cov = second - mean[:, :, None] * mean[:, None, :]
             cov = 0.5 * (cov + np.swapaxes(cov, 1, 2))
@@ -509,19 +485,11 @@ class InteractionProMP:
         out = np.empty(len(cache))
         for k, c in enumerate(cache):
             mu_h = self.weight_mean_[k][:nh]
-            if "g_h" in c:
-                g_mu = c["g_h"] @ mu_h
-            else:  # the block diagonal Hᵀ H / σ² applied per dimension
-                g_mu = (mu_h.reshape(self.dim_, -1) @ c["gram_s"]).reshape(-1)
+            g_mu = c.human_gram(mu_h)
             hr = u - g_mu  # Hᵀ (D - H μ) / σ², human block
             rr = yy - 2.0 * self._sigma2 * (u @ mu_h) + self._sigma2 * (mu_h @ g_mu)  # |D - Hμ|²
-            if "cov" in c:
-                quad = hr @ c["cov"][:nh, :nh] @ hr
-            else:  # hrᵀ (Λ⁻¹)_hh hr by one solve
-                quad = hr @ cho_solve(c["chol"], np.concatenate([hr, np.zeros(c["prior_info"].shape[0] - nh)]),
-                                      check_finite=False)[:nh]
-            maha = rr / self._sigma2 - quad
-            logdet = m_obs * np.log(self._sigma2) + self._logdet[k] + c["logdet"]  # c["logdet"]: log det Λ
+            maha = rr / self._sigma2 - c.human_quad(hr)
+            logdet = m_obs * np.log(self._sigma2) + self._logdet[k] + c.logdet  # c.logdet: log det Λ
             out[k] = -0.5 * (maha + logdet + m_obs * np.log(2.0 * np.pi))
         return out
 
