@@ -32,6 +32,7 @@ from tpinfer.errors import (
     TPInferError,
     UnknownFrameError,
 )
+from tpinfer.frame_relations import frame_relations
 from tpinfer.frames import Frame
 from tpinfer.held_yaw import check_held_yaw, hold, mean_offsets
 from tpinfer.phase import estimate_phase_with, partial_observation, prefix_steps
@@ -480,6 +481,7 @@ class TPInference:
         robot.fit(np.stack([d.robot for d in demos]), frames)
         self.human_model_ = human
         self.robot_model_ = robot
+        self.frame_relations_ = frame_relations(robot.frame_names_, frames)
         self.gripper_ = gripper_schedule(demos, threshold=float(self.gripper_threshold))
         self.steps_, self.dim_ = human.steps_, human.dim_
         # partial observation: the phase reference and the start of the frame inference
@@ -745,7 +747,10 @@ class TPInference:
             and the robot model's), ``gripper``, ``frame_quality``
             (``{frame: {"sv_ratio", "residual_m", "ambiguous"}}`` of every inferred frame,
             :func:`tpinfer.procrustes.frame_quality`) and ``info``:
-            ``{"residuals": {frame: weighted MSE [m²]}, "inferred": (names...)}`` and
+            ``{"residuals": {frame: weighted MSE [m²]}, "inferred": (names...),
+            "frame_relations": [...]}`` (for every pair of the robot model's frames, how far
+            their relative pose departs from training and whether training ever showed such a
+            departure, ``"unseen"``: :meth:`tpinfer.frame_relations.FrameRelation.departure`) and
             what :meth:`match_targets` / :meth:`match_frame` add; for a partial movement
             also ``"phase"`` (used), ``"phase_estimated"``, ``"n_observed"``, ``"matched_steps"``
             and ``"human"`` (T, D), the whole human movement retrieved under the frames.
@@ -770,7 +775,8 @@ class TPInference:
                 )
             frames[name] = known[name]
         mean, cov = retrieve(self.robot_model_, frames)
-        info = {"residuals": residuals, "inferred": tuple(residuals), **extra}
+        info = {"residuals": residuals, "inferred": tuple(residuals), **extra,
+                "frame_relations": [rel.departure(frames) for rel in self.frame_relations_]}
         if partial is not None:
             info.setdefault("phase", partial.phase)
             info.setdefault("matched_steps", h.shape[0])
