@@ -139,6 +139,11 @@ def _print_episode(res: Any, as_json: bool) -> None:
         print(f"failure: {res['failure']}")
     print(f"task-point error {_num(res.get('task_error_m'), 'm')}, RMSE {_num(res.get('rmse_m'), 'm')}, "
           f"jerk {_num(res.get('jerk'), 'm/s^3')}")
+    unseen = res.get("unseen_frame_relations")
+    if unseen:
+        pairs = ", ".join("/".join(p) for p in unseen)
+        print(f"extrapolation: the robot model's frames {pairs} sit relative to each other as no training "
+              "demonstration showed")
     fit, pr = res.get("method_fit_s"), res.get("method_predict_s")
     extra = "" if fit is None else f" (fit {fit:.3g} s, predict {pr:.3g} s)" if pr is not None else \
         f" (fit {fit:.3g} s)"

@@ -281,7 +281,8 @@ def observe_episode(t: Any, position: int, demo: int, method: str, protocol: str
         return {**out, "failure": failure}
     phase = (pred.info or {}).get("phase")
     known = P.known_frames(t, test, true_frames=bound.true_frames)
-    out.update(frame_errors=P.frame_errors(pred.frames, test, known), **P.scores(t, test, pred.robot),
+    out.update(frame_errors=P.frame_errors(pred.frames, test, known), unseen_frame_relations=P.unseen_relations(pred),
+               **P.scores(t, test, pred.robot),
                phase_estimate=None if phase is None else float(phase))
     try:
         plan, hold = _plan(t, test, train, pred, t_obs, human_prefix(test, t_obs, PARTIAL_RATE_HZ))

@@ -322,6 +322,15 @@ def fit_and_predict(task: str | Task, position: int, demo: int, method: str, pro
     return MethodOutcome(train, test, pred, fit_s, time.perf_counter() - t0, method=bound)
 
 
+def unseen_relations(prediction: Prediction) -> list[list[str]] | None:
+    """The frame pairs a prediction reports as sitting as no training demonstration showed
+    (``info["frame_relations"]`` of a TP method); None for a method that reports none."""
+    rels = (prediction.info or {}).get("frame_relations")
+    if not isinstance(rels, list):
+        return None
+    return [[str(n) for n in r["frames"]] for r in rels if isinstance(r, dict) and r.get("unseen")]
+
+
 def scores(task: Task, test: Demonstration, robot: np.ndarray) -> dict[str, float | None]:
     """The thesis' metrics of a robot trajectory against the test demonstration's.
 
@@ -410,6 +419,7 @@ def run_episode(
     if p.prediction is not None:
         known = known_frames(t, p.test, true_frames=bool(p.method and p.method.true_frames))
         rec = rec.update(frame_errors=frame_errors(p.prediction.frames, p.test, known),
+                         unseen_frame_relations=unseen_relations(p.prediction),
                          **scores(t, p.test, p.prediction.robot),
                          **simulate(t, p.test, p.prediction.robot, p.prediction.gripper, ep_seed, video=video,
                                   observers=observers))

@@ -53,6 +53,10 @@ class EpisodeRecord:
         tracking_rmse_m: RMSE of the executed tracked point against the plan, in [m].
         frame_errors: ``{frame: {"position_m", "yaw_deg"}}`` of each frame the method inferred,
             against the test demonstration's true frame ({} for a method that infers none).
+        unseen_frame_relations: the pairs ``[first, second]`` of the method's robot-model frames that
+            sit relative to each other as no training demonstration showed (the prediction's
+            ``info["frame_relations"]``, :mod:`tpinfer.frame_relations`): [] none; None: the method
+            does not report them.
         video: the video written, or None (none asked, or none written).
         trajectory: the ``--trajectory`` file of ``execute``, else None.
         data: the ``--data`` file or folder the demonstrations came from; None for the generator.
@@ -95,6 +99,7 @@ class EpisodeRecord:
     physics_steps: int = 0
     tracking_rmse_m: float | None = None
     frame_errors: dict[str, dict[str, float]] = field(default_factory=dict)
+    unseen_frame_relations: list[list[str]] | None = None
     video: str | None = None
     trajectory: str | None = None
     data: str | None = None
@@ -122,6 +127,8 @@ class EpisodeRecord:
             setattr(self, name, int(val))
         self.success = bool(self.success) and self.failure is None
         self.predicates = {str(k): bool(v) for k, v in dict(self.predicates).items()}
+        if self.unseen_frame_relations is not None:
+            self.unseen_frame_relations = [[str(n) for n in pair] for pair in self.unseen_frame_relations]
         for name in ("task_error_m", "rmse_m", "jerk", "tracking_rmse_m", "method_fit_s", "method_predict_s",
                      "observe", "robot_start_s", "completion_time_s", "human_idle_s", "min_human_robot_distance_m",
                      "robot_hold_s", "phase_estimate"):

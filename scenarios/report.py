@@ -424,6 +424,50 @@ def robustness_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
     return lines
 
 
+def extrapolation(results: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Success split by whether the method's robot-model frames sat as no training demonstration
+    showed (``unseen_frame_relations``), per task, protocol and method; [] when no record is flagged."""
+    if not any(r.get("unseen_frame_relations") for r in results):
+        return []
+    cells: dict[tuple, list[int]] = {}
+    for r in results:
+        rel = r.get("unseen_frame_relations")
+        if rel is None:
+            continue
+        row = cells.setdefault((r["task"], r.get("protocol"), r["method"]), [0, 0, 0, 0])
+        i = 0 if rel else 2
+        row[i] += 1
+        row[i + 1] += bool(r.get("success"))
+    out = []
+    for (task, proto, method), (nf, okf, no, oko) in sorted(cells.items(), key=lambda kv: tuple(map(str, kv[0]))):
+        out.append({"task": task, "protocol": proto, "method": method,
+                    "unseen": {"n": nf, "n_success": okf, "ci95": list(wilson_interval(okf, nf)) if nf else None},
+                    "others": {"n": no, "n_success": oko, "ci95": list(wilson_interval(oko, no)) if no else None}})
+    return out
+
+
+def extrapolation_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """The extrapolation table of report.md (empty when no episode was flagged)."""
+    if not rows:
+        return []
+
+    def cell(c: dict[str, Any]) -> str:
+        if not c["n"]:
+            return "none"
+        lo, hi = c["ci95"]
+        return f"{c['n_success'] / c['n']:.2f} [{lo:.2f}, {hi:.2f}] ({c['n_success']}/{c['n']})"
+
+    lines = ["", "## Success where the robot model's frames sit as training never showed", "",
+             "Episodes whose prediction flagged a pair of its robot-model frames (`unseen_frame_relations`: "
+             "a relative pose beyond anything in the training demonstrations, `tpinfer/frame_relations.py`) "
+             "against the others; 95 % Wilson intervals.", "",
+             "| task | test | method | flagged | others |", "|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['task']} | {_PROTO_LABEL.get(r['protocol'], r['protocol'])} | {r['method']} | "
+                     f"{cell(r['unseen'])} | {cell(r['others'])} |")
+    return lines
+
+
 def plot_model(task: str, position: int, demo: int, protocol_name: str, methods: Sequence[str], seed: int,
                path: Path) -> Path | None:
     """Demonstrations (black), the test demonstration (red) and each method's prediction (Fig 6.3, B.1).
@@ -586,6 +630,7 @@ def write_report(results: Sequence[dict[str, Any]], out_dir: str | Path, *, seed
     summary = summarize(results)
     summary["orderings"] = orderings(summary)
     summary["robustness"] = varied
+    summary["extrapolation"] = extra = extrapolation(results)
     if wall_time_s is not None:
         summary["wall_time_s"] = wall_time_s
     summary["episode_wall_time_s"] = float(sum(r.get("wall_time_s") or 0.0 for r in results))
@@ -604,7 +649,8 @@ def write_report(results: Sequence[dict[str, Any]], out_dir: str | Path, *, seed
             rel[name] = str(p.relative_to(out))
     paths["report"] = out / "report.md"
     text = render_markdown(summary, rel, command=command, wall_time_s=wall_time_s)
-    paths["report"].write_text(text + "\n".join(robustness_lines(varied)) + ("\n" if varied else ""))
+    tail = robustness_lines(varied) + extrapolation_lines(extra)
+    paths["report"].write_text(text + "\n".join(tail) + ("\n" if tail else ""))
     return paths
 
 

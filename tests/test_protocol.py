@@ -231,3 +231,15 @@ def test_the_demonstration_cache_honours_the_task_instance_settings():
     late.n_demos = 4
     assert len(protocol.demonstrations(late, 1, 0)) == 4
     assert len(protocol.demonstrations("cuppile", 1, 0)) == 9
+
+
+def test_test3_at_position_1_is_flagged_as_an_unseen_frame_relation():
+    """Cuppile's position 1 puts the robot's cup on the other side of the robot, which no training
+    setup does: a TP prediction says so, and at position 2 it does not (no physics)."""
+    flags = {}
+    for position in (1, 2):
+        p = protocol.fit_and_predict("cuppile", position, 1, "tp-em", "test3", 0)
+        flags[position] = protocol.unseen_relations(p.prediction)
+    assert ["robot", "robot_cup"] in flags[1] and flags[2] == []
+    p = protocol.fit_and_predict("cuppile", 1, 1, "promp", "test3", 0)
+    assert protocol.unseen_relations(p.prediction) is None  # a method that reports none

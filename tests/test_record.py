@@ -49,3 +49,11 @@ def test_mapping_access_for_older_callers():
     assert rec["task"] == "cuppile" and rec.get("nope", 7) == 7 and dict(rec)["demo"] == 2
     with pytest.raises(KeyError):
         rec["nope"]
+
+
+def test_unseen_frame_relations_round_trip():
+    rec = EpisodeRecord(**ID, unseen_frame_relations=[("robot", "robot_cup")])
+    assert rec.unseen_frame_relations == [["robot", "robot_cup"]]
+    back = EpisodeRecord.from_json(json.loads(json.dumps(rec.to_json())))
+    assert back.unseen_frame_relations == [["robot", "robot_cup"]]
+    assert EpisodeRecord(**ID).unseen_frame_relations is None  # a method that reports none

@@ -138,3 +138,22 @@ def test_a_vary_sweep_reports_success_against_the_varied_quantity(tmp_path):
     import json
     cells = json.loads(paths["summary"].read_text())["tasks"]["cuppile"]
     assert set(cells) == {"tp @ noise=0", "tp @ noise=0.005"}  # the values are not pooled
+
+
+def test_success_is_split_by_unseen_frame_relations_when_any_episode_is_flagged(tmp_path):
+    from scenarios.report import extrapolation, write_report
+
+    def rec(demo, ok, unseen):
+        return {"task": "cuppile", "position": 1 if unseen else 2, "demo": demo, "method": "tp-em",
+                "protocol": "test3", "seed": 0, "success": ok, "predicates": {}, "task_error_m": 0.01,
+                "rmse_m": 0.02, "jerk": 1.0, "failure": None,
+                "unseen_frame_relations": [["robot", "robot_cup"]] if unseen else []}
+    results = [rec(d, False, True) for d in range(1, 4)] + [rec(d, True, False) for d in range(1, 5)]
+    results.append({**rec(9, True, False), "method": "promp", "unseen_frame_relations": None})  # reports none
+    (row,) = extrapolation(results)
+    assert row["method"] == "tp-em" and row["unseen"]["n"] == 3 and row["unseen"]["n_success"] == 0
+    assert row["others"]["n"] == 4 and row["others"]["n_success"] == 4 and row["others"]["ci95"][0] > 0.4
+    text = write_report(results, tmp_path, plots=False)["report"].read_text()
+    assert "## Success where the robot model's frames sit as training never showed" in text
+    assert "| cuppile | Test 3 | tp-em | 0.00 [0.00, 0.56] (0/3) | 1.00 [0.51, 1.00] (4/4) |" in text
+    assert extrapolation([{**r, "unseen_frame_relations": []} for r in results]) == []  # nothing flagged
