@@ -89,4 +89,4 @@ def test_a_tp_prediction_says_when_its_robot_frames_sit_as_training_never_showed
         test = demo(rng, offset)
         pred = model.predict(test.human, known_frames=test.frames)
         (rel,) = pred.info["frame_relations"]
-        assert rel["frames"] == ("robot", "robot_cup") and rel["unseen"] is unseen
+        assert rel["frames"] == ("robot", "robot_cup") and rel["unseen"] is unseen and not rel["inferred"]

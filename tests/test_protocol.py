@@ -240,6 +240,8 @@ def test_test3_at_position_1_is_flagged_as_an_unseen_frame_relation():
     for position in (1, 2):
         p = protocol.fit_and_predict("cuppile", position, 1, "tp-em", "test3", 0)
         flags[position] = protocol.unseen_relations(p.prediction)
+        inferred = {r["frames"]: r["inferred"] for r in p.prediction.info["frame_relations"]}
+        assert inferred == {("robot", "robot_cup"): False, ("robot", "object"): True, ("robot_cup", "object"): True}
     assert ["robot", "robot_cup"] in flags[1] and flags[2] == []
     p = protocol.fit_and_predict("cuppile", 1, 1, "promp", "test3", 0)
     assert protocol.unseen_relations(p.prediction) is None  # a method that reports none

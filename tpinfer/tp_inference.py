@@ -750,7 +750,8 @@ class TPInference:
             ``{"residuals": {frame: weighted MSE [m²]}, "inferred": (names...),
             "frame_relations": [...]}`` (for every pair of the robot model's frames, how far
             their relative pose departs from training and whether training ever showed such a
-            departure, ``"unseen"``: :meth:`tpinfer.frame_relations.FrameRelation.departure`) and
+            departure, ``"unseen"``: :meth:`tpinfer.frame_relations.FrameRelation.departure`;
+            ``"inferred"``: one of the two was inferred, so the departure may be its error) and
             what :meth:`match_targets` / :meth:`match_frame` add; for a partial movement
             also ``"phase"`` (used), ``"phase_estimated"``, ``"n_observed"``, ``"matched_steps"``
             and ``"human"`` (T, D), the whole human movement retrieved under the frames.
@@ -775,8 +776,10 @@ class TPInference:
                 )
             frames[name] = known[name]
         mean, cov = retrieve(self.robot_model_, frames)
-        info = {"residuals": residuals, "inferred": tuple(residuals), **extra,
-                "frame_relations": [rel.departure(frames) for rel in self.frame_relations_]}
+        relations = [rel.departure(frames) for rel in self.frame_relations_]
+        for rel in relations:  # an inferred frame's departure may be the inference's error, not the setup's
+            rel["inferred"] = any(n in residuals for n in rel["frames"])
+        info = {"residuals": residuals, "inferred": tuple(residuals), **extra, "frame_relations": relations}
         if partial is not None:
             info.setdefault("phase", partial.phase)
             info.setdefault("matched_steps", h.shape[0])
