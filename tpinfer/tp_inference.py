@@ -776,7 +776,7 @@ class TPInference:
                 )
             frames[name] = known[name]
         mean, cov = retrieve(self.robot_model_, frames)
-        relations = [rel.departure(frames) for rel in self.frame_relations_]
+        relations = [rel.departure(frames) for rel in getattr(self, "frame_relations_", ())]
         for rel in relations:  # an inferred frame's departure may be the inference's error, not the setup's
             rel["inferred"] = any(n in residuals for n in rel["frames"])
         info = {"residuals": residuals, "inferred": tuple(residuals), **extra, "frame_relations": relations}
