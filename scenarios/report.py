@@ -406,15 +406,20 @@ def plot_robustness(rows: Sequence[dict[str, Any]], path: Path) -> Path | None:
     return path
 
 
+def _table_head(title: str, caption: str, columns: Sequence[str]) -> list[str]:
+    """The lines that open a report section holding one table: its title, caption and header."""
+    return ["", f"## {title}", "", caption, "", "| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+
+
 def robustness_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
     """The robustness table of report.md (empty without ``--vary`` results)."""
     if not rows:
         return []
-    lines = ["", "## Success against the swept quantity (eval --vary / --observe)", "",
-             "One variability of the generated demonstrations, or the observed fraction of the human movement "
-             "(online interaction); 95 % Wilson intervals; completion: median time from the human's start to the "
-             "end of the robot's plan.", "",
-             "| task | test | method | swept | success | completion [s] |", "|---|---|---|---|---|---|"]
+    lines = _table_head("Success against the swept quantity (eval --vary / --observe)",
+                        "One variability of the generated demonstrations, or the observed fraction of the human "
+                        "movement (online interaction); 95 % Wilson intervals; completion: median time from the "
+                        "human's start to the end of the robot's plan.",
+                        ("task", "test", "method", "swept", "success", "completion [s]"))
     for r in rows:
         lo, hi = r["success_ci95"]
         done = "n/a" if r["completion_time_s"] is None else f"{r['completion_time_s']:.2f}"
@@ -457,11 +462,11 @@ def extrapolation_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
         lo, hi = c["ci95"]
         return f"{c['n_success'] / c['n']:.2f} [{lo:.2f}, {hi:.2f}] ({c['n_success']}/{c['n']})"
 
-    lines = ["", "## Success where the robot model's frames sit as training never showed", "",
-             "Episodes whose prediction flagged a pair of its robot-model frames (`unseen_frame_relations`: "
-             "a relative pose beyond anything in the training demonstrations, `tpinfer/frame_relations.py`) "
-             "against the others; 95 % Wilson intervals.", "",
-             "| task | test | method | flagged | others |", "|---|---|---|---|---|"]
+    lines = _table_head("Success where the robot model's frames sit as training never showed",
+                        "Episodes whose prediction flagged a pair of its robot-model frames (`unseen_frame_relations`: "
+                        "a relative pose beyond anything in the training demonstrations, "
+                        "`tpinfer/frame_relations.py`) against the others; 95 % Wilson intervals.",
+                        ("task", "test", "method", "flagged", "others"))
     for r in rows:
         lines.append(f"| {r['task']} | {_PROTO_LABEL.get(r['protocol'], r['protocol'])} | {r['method']} | "
                      f"{cell(r['unseen'])} | {cell(r['others'])} |")

@@ -8,19 +8,19 @@ reads (``robot``, ``robot_cup`` where the task has it, ``object``) is checked wi
 :class:`tpinfer.frame_relations.FrameRelation`: does the test demonstration's relative pose of
 the pair depart from the training ones beyond anything training showed (``unseen``)? The true
 test frames are used, so the flag is the episode's, not a method's (a TP prediction's
-``info["frame_relations"]`` does the same with its inferred frames). Printed per task and
-method: success among the flagged and among the other episodes, with 95 % Wilson intervals,
-and which pairs were flagged.
+``info["frame_relations"]`` does the same with its inferred frames). Printed: the report's
+table (``scenarios.report.extrapolation``) of success among the flagged and among the other
+episodes per task and method, with 95 % Wilson intervals, and which pairs were flagged.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-from collections import Counter, defaultdict
+from collections import Counter
 
 from scenarios.protocol import episode_split, resolve_task
-from scenarios.stats import wilson_interval
+from scenarios.report import extrapolation, extrapolation_lines
 from tpinfer.frame_relations import frame_relations
 
 
@@ -41,29 +41,14 @@ def main() -> None:
         recs = [json.loads(line) for line in fh if line.strip()]
     recs = [r for r in recs if r.get("data") is None and r.get("vary") is None]
     cache: dict[tuple, tuple] = {}
-    table: dict[tuple, list[int]] = defaultdict(lambda: [0, 0, 0, 0])  # flagged: n, ok; others: n, ok
     pairs: Counter = Counter()
     for r in recs:
         key = (r["task"], r["position"], r["demo"], r["protocol"], r["seed"], r.get("setups"))
         if key not in cache:
             cache[key] = flagged_pairs(*key)
-        flags = cache[key]
-        row = table[(r["task"], r["protocol"], r["method"])]
-        i = 0 if flags else 2
-        row[i] += 1
-        row[i + 1] += bool(r["success"])
-        pairs.update(flags)
-    print("| task | protocol | method | success, unseen frame relation | success, the others |")
-    print("|---|---|---|---|---|")
-    for (task, protocol, method), (nf, okf, no, oko) in sorted(table.items()):
-        cells = []
-        for n, ok in ((nf, okf), (no, oko)):
-            if n:
-                lo, hi = wilson_interval(ok, n)
-                cells.append(f"{ok}/{n} = {ok / n:.2f} [{lo:.2f}, {hi:.2f}]")
-            else:
-                cells.append("none")
-        print(f"| {task} | {protocol} | {method} | {cells[0]} | {cells[1]} |")
+        r["unseen_frame_relations"] = [list(p) for p in cache[key]]  # the episode's, for every method
+        pairs.update(cache[key])
+    print("\n".join(extrapolation_lines(extrapolation(recs))))
     print("flagged pairs (over records):", dict(pairs))
 
 

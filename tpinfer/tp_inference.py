@@ -451,6 +451,7 @@ class TPInference:
         self.axis_ = axis
         self.held_yaw_ = {}  # the movement-scored choices run without it, the frame score per fold; a refit
         #                      must not inherit the last fit's
+        self.frame_relations_ = ()  # likewise: the leave-one-out folds' predictions need none
         issues = self._frame_issue_map(demos, scaling, reflection)
         self.similarity_choice_ = self.frame_fit_choice_ = self.reg_frame_scores_ = None
         self.frame_fit_ = FRAME_FITS[0] if self.frame_fit == AUTO else self.frame_fit
@@ -468,6 +469,7 @@ class TPInference:
             self.frame_fit_ = self.frame_fit_choice_.frame_fit
         self._fit_fixed(demos, scaling, reflection, float(reg_w), float(reg_p))
         self.reg_choice_ = choice
+        self.frame_relations_ = frame_relations(self.robot_model_.frame_names_, [d.frames for d in demos])
         self.held_yaw_ = mean_offsets([d.frames for d in demos], held, axis) if held else {}
         return self
 
@@ -481,7 +483,6 @@ class TPInference:
         robot.fit(np.stack([d.robot for d in demos]), frames)
         self.human_model_ = human
         self.robot_model_ = robot
-        self.frame_relations_ = frame_relations(robot.frame_names_, frames)
         self.gripper_ = gripper_schedule(demos, threshold=float(self.gripper_threshold))
         self.steps_, self.dim_ = human.steps_, human.dim_
         # partial observation: the phase reference and the start of the frame inference
@@ -776,7 +777,7 @@ class TPInference:
                 )
             frames[name] = known[name]
         mean, cov = retrieve(self.robot_model_, frames)
-        relations = [rel.departure(frames) for rel in getattr(self, "frame_relations_", ())]
+        relations = [rel.departure(frames) for rel in self.frame_relations_]
         for rel in relations:  # an inferred frame's departure may be the inference's error, not the setup's
             rel["inferred"] = any(n in residuals for n in rel["frames"])
         info = {"residuals": residuals, "inferred": tuple(residuals), **extra, "frame_relations": relations}
