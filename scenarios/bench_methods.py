@@ -15,7 +15,16 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from scenarios.bench import median_ms
-from tpinfer import TPGMM, Demonstration, DMPInteractionPrimitive, Frame, InteractionProMP, TPInference, TPInferenceEM
+from tpinfer import (
+    TPGMM,
+    Demonstration,
+    DMPInteractionPrimitive,
+    Frame,
+    InteractionProMP,
+    TPInference,
+    TPInferenceEM,
+    tp_em,
+)
 from tpinfer.dmp_ip import clear_rollout_cache
 
 
@@ -123,6 +132,7 @@ def bench_tp_em(quick: bool = False) -> dict[str, float]:
         model_em = TPInferenceEM(planar_axis="z", reg="auto").fit(train)
         em = model_em.predict(test.human, known_frames=known)
         out["tp_em_iterations"] = float(em.info["frames"]["object"]["em"]["iterations"])
+        out["tp_em_loop_compiled"] = float(tp_em.em_kernel is not None)  # 0: built without a C compiler
         # what an online episode calls: the first 70 % of the movement, phase estimated (tp-planar's partial path)
         planar = TPInference(planar_axis="z", reg="auto").fit(train)
         prefix = test.human[:140]

@@ -1,7 +1,7 @@
 """Run a sample of stored episode records again under the current code and compare them.
 
     python scripts/rerun_records.py docs/results/unseen_seeds_2324/results.jsonl,docs/results/test3/results.jsonl \
-        --per 10
+        --per 10 [--methods tp-em,tp-auto]
 
 Every sampled record (generator records only: no ``data`` file, no ``vary``) is run again with
 its own task, position, demonstration, method, protocol, seed, setups, observed fraction and
@@ -27,11 +27,13 @@ import numpy as np
 from scenarios.protocol import run_episode
 
 
-def sample(path: str, per: int, rng: np.random.Generator) -> list[dict]:
-    """Up to ``per`` generator records of a results file, drawn without replacement."""
+def sample(path: str, per: int, rng: np.random.Generator, methods: list[str] | None = None) -> list[dict]:
+    """Up to ``per`` generator records of a results file (of ``methods`` only, if given), drawn without
+    replacement."""
     with open(path, encoding="utf-8") as fh:
         recs = [json.loads(line) for line in fh if line.strip()]
-    recs = [r for r in recs if r.get("data") is None and r.get("vary") is None]
+    recs = [r for r in recs if r.get("data") is None and r.get("vary") is None
+            and (methods is None or r["method"] in methods)]
     return [recs[i] for i in rng.choice(len(recs), min(per, len(recs)), replace=False)]
 
 
@@ -54,11 +56,13 @@ def main() -> int:
     ap.add_argument("files", help="results.jsonl files, comma-separated")
     ap.add_argument("--per", type=int, default=10, help="records sampled per file")
     ap.add_argument("--seed", type=int, default=0, help="seed of the sampling")
+    ap.add_argument("--methods", default=None, help="sample only these methods' records, comma-separated")
     args = ap.parse_args()
+    methods = None if args.methods is None else args.methods.split(",")
     rng = np.random.default_rng(args.seed)
     same = total = 0
     for path in args.files.split(","):
-        for r in sample(path, args.per, rng):
+        for r in sample(path, args.per, rng, methods):
             ok, line = rerun(r)
             same += ok
             total += 1

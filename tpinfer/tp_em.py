@@ -36,6 +36,14 @@ axis the exact maximiser among rotations about that axis), then
 ``κ = residual / D``); iterations stop when the frame moves less than ``tol_m``
 [m] and ``tol_rad`` [rad] (bounded by ``max_iter``).
 
+**The loop, compiled.** For a rotation about a planar axis (every task here) the iterations
+run in ``tpinfer/em_kernel.c`` (built by ``setup.py``; :func:`em_match` ``kernel="auto"``), the
+same steps in the same order as the Python loop :func:`_em_loop`, which stays the reference:
+the two agree to rounding (tests/test_em_kernel.py; 1e-12 on the frames). Ten iterations of a
+dozen numpy calls on 200-row arrays cost about 0.45 ms in Python, most of it per-call overhead,
+and were a third of a prediction. Without a C compiler the install goes on without it and the
+Python loop runs (``tpinfer-sim bench`` reports ``tp_em_loop_compiled``).
+
 **Maximum-likelihood frames** (``frame_fit="likelihood"``, registered as ``tp-ml``):
 after the same alignment, the frames are those that make the aligned movement most
 likely under the human model's product of Gaussians (:mod:`tpinfer.tp_partial`, all
@@ -83,6 +91,11 @@ from tpinfer.procrustes import ProcrustesResult, plane_singular_values
 from tpinfer.retrieval import fuse
 from tpinfer.task_driven import THESIS_REG
 from tpinfer.tp_inference import PartialObservation, TPInference
+
+try:  # the compiled planar EM loop (setup.py); without a C compiler the Python loop runs
+    from tpinfer import em_kernel
+except ImportError:  # pragma: no cover - depends on the install
+    em_kernel = None
 
 #: The inlier probability π is kept in this range (0.5: at least half the points are the model's).
 PI_BOUNDS = (0.5, 0.999)
@@ -283,7 +296,7 @@ def _moved(new: _Fit, old: _Fit, tol_m: float, tol_rad: float) -> bool:
 
 def em_match(X: np.ndarray, Y: np.ndarray, w: np.ndarray, start: ProcrustesResult, *, scaling: bool,
              reflection: bool, axis: int | None, max_iter: int = 20, tol_m: float = 5e-4,
-             tol_rad: float = 1e-3) -> tuple[ProcrustesResult, EMTrace]:
+             tol_rad: float = 1e-3, kernel: str = "auto") -> tuple[ProcrustesResult, EMTrace]:
     """EM re-weighting of one frame's match (module docstring): source ``X`` (T, D), target ``Y`` (T, D).
 
     Args:
@@ -292,56 +305,90 @@ def em_match(X: np.ndarray, Y: np.ndarray, w: np.ndarray, start: ProcrustesResul
         start: the thesis' match of ``X`` to ``Y`` with ``w`` (eq 2.2-2.12).
         scaling, reflection, axis: the Procrustes setting (:func:`tpinfer.procrustes.similarity_fit`).
         max_iter: the most M-steps; tol_m, tol_rad: the frame counts as still when it moves less.
+        kernel: ``"auto"`` (the compiled loop :mod:`tpinfer.em_kernel` for a planar ``axis`` with
+            D = 3 when it is built, else the Python loop), ``"python"`` or ``"c"``.
     Returns:
         the final fit (with the singular values of its weighted cross-covariance and its
         weighted residual under the final weights ``r_t c_t``) and its :class:`EMTrace`.
 
-    Every iteration is one product ``r @ G`` with the moments of :class:`_Moments` for the
-    M-step, one for the residuals (:func:`_weighted_sq_residuals`) and the E-step's few
-    element-wise operations over the T steps (:func:`_e_step`).
+    The two loops are the same iterations in the same order (:func:`_em_loop`, the reference, and
+    ``tpinfer/em_kernel.c``); they agree to rounding (tests/test_em_kernel.py).
     """
     T, D = X.shape
-    n = _n_feats(D)
     c = np.maximum(T * w, 1e-12)
     x0, y0 = w @ X, w @ Y
     spread = Y - y0
     floor = KAPPA_FLOOR * float(w @ np.einsum("td,td->t", spread, spread)) + np.finfo(float).tiny
     ptp = np.ptp(Y, axis=0)
     log_u = -float(np.sum(np.log(np.maximum(ptp, 1e-3 * ptp.max() + np.finfo(float).tiny))))  # log 1/V
-    log_c = 0.5 * D * np.log(c)
-    mom = _Moments.of(X, Y, c, x0, y0)
-    fit = _Fit(start.A.ravel().tolist(), start.b.tolist(), float(start.scale), [0.0] * (D * D))
-    kappa, pi = max(start.residual / D, floor), PI_START
+    half_d_log_c = 0.5 * D * np.log(c)
+    start_fit = _Fit(start.A.ravel().tolist(), start.b.tolist(), float(start.scale), [0.0] * (D * D))
+    kappa = max(start.residual / D, floor)
+    if kernel not in ("auto", "python", "c"):
+        raise ParameterError(f"em_match: kernel must be 'auto', 'python' or 'c', got {kernel!r}")
+    compiled = kernel == "c" or (kernel == "auto" and em_kernel is not None and axis is not None and D == 3)
+    if compiled:
+        if em_kernel is None or axis is None or D != 3:
+            raise ParameterError("em_match: kernel='c' needs tpinfer.em_kernel built and a planar axis with D = 3")
+        r, history = np.empty(T), np.empty(max_iter + 1)
+        it, converged, A, b, scale, M, pi, kappa, residual, n = em_kernel.planar(
+            np.ascontiguousarray(X, dtype=float), np.ascontiguousarray(Y, dtype=float), c, half_d_log_c,
+            tuple(x0.tolist()), tuple(y0.tolist()), (start_fit.A, start_fit.b, start_fit.scale), kappa, PI_START,
+            floor, log_u, int(axis), bool(scaling), bool(reflection), int(max_iter), float(tol_m), float(tol_rad),
+            PI_BOUNDS[0], PI_BOUNDS[1], r, history, np.empty(4 * T))
+        fit, history, converged = _Fit(list(A), list(b), scale, list(M)), tuple(history[:n].tolist()), bool(converged)
+    else:
+        mom = _Moments.of(X, Y, c, x0, y0)
+        loop = _em_loop(mom, X, Y, c, half_d_log_c, start_fit, kappa, floor, log_u,
+                        (scaling, reflection, axis), (int(max_iter), float(tol_m), float(tol_rad)))
+        it, converged, fit, pi, kappa, residual, history, r = loop
+    if it == 0:
+        return start, EMTrace(0, False, history, pi, kappa, r)
+    res = ProcrustesResult(np.array(fit.A).reshape(D, D), np.array(fit.b), fit.scale, residual,
+                           _singular_values(np.array(fit.M).reshape(D, D), axis))
+    return res, EMTrace(it, converged, history, pi, kappa, r)
+
+
+def _em_loop(mom: _Moments, X: np.ndarray, Y: np.ndarray, c: np.ndarray, half_d_log_c: np.ndarray, fit: _Fit,
+             kappa: float, floor: float, log_u: float, setting: tuple, stop: tuple
+             ) -> tuple[int, bool, _Fit, float, float, float, tuple[float, ...], np.ndarray]:
+    """The EM iterations of :func:`em_match` in Python: (iterations, converged, fit, π, κ, the weighted
+    residual, L per iteration, r).
+
+    Every iteration is one product ``r @ G`` with the moments of :class:`_Moments` for the
+    M-step, one for the residuals (:func:`_weighted_sq_residuals`) and the E-step's few
+    element-wise operations over the T steps (:func:`_e_step`).
+    """
+    (scaling, reflection, axis), (max_iter, tol_m, tol_rad) = setting, stop
+    T, D = X.shape
+    n = _n_feats(D)
+    pi = PI_START
     root_c = np.sqrt(c)[:, None]
     X1, Yw = np.hstack([X, np.ones((T, 1))]) * root_c, Y * root_c
     csq = _weighted_sq_residuals(fit, X1, Yw)
-    loglik, r = _e_step(csq, log_c, kappa, pi, log_u, D)
-    history, converged, it, used = [loglik], False, 0, r
+    loglik, r = _e_step(csq, half_d_log_c, kappa, pi, log_u, D)
+    history, converged, it, used, rc_used = [loglik], False, 0, r, 0.0
     while it < max_iter:
         sums = (r @ mom.G).tolist()
         if not sums[n - 1] > 0:  # every point an outlier (responsibilities underflowed): keep the last fit
             break
         it += 1
         new = _m_step(mom, sums, scaling, reflection, axis)
-        used = r
+        used, rc_used = r, sums[n - 1]
         csq = _weighted_sq_residuals(new, X1, Yw)
         r_sum = sums[n]
         kappa = max(float(r @ csq) / (D * r_sum), floor)  # Σ r c ||e||² / (D Σ r)
         pi = min(max(r_sum / T, PI_BOUNDS[0]), PI_BOUNDS[1])
         moved = _moved(new, fit, tol_m, tol_rad)
         fit = new
-        loglik, r = _e_step(csq, log_c, kappa, pi, log_u, D)
+        loglik, r = _e_step(csq, half_d_log_c, kappa, pi, log_u, D)
         history.append(loglik)
         if not moved:
             converged = True
             break
-    if it == 0:
-        return start, EMTrace(0, False, tuple(history), pi, kappa, r)
     # the weighted residual Σ wn ||e||² = Σ r c ||e||² / Σ r c of the last M-step's weights (r = used)
-    residual = float(used @ csq) / sums[n - 1]
-    res = ProcrustesResult(np.array(fit.A).reshape(D, D), np.array(fit.b), fit.scale, residual,
-                           _singular_values(np.array(fit.M).reshape(D, D), axis))
-    return res, EMTrace(it, converged, tuple(history), pi, kappa, r)
+    residual = float(used @ csq) / rc_used if it else float("nan")
+    return it, converged, fit, pi, kappa, residual, tuple(history), r
 
 
 def _e_step(csq: np.ndarray, half_d_log_c: np.ndarray, kappa: float, pi: float, log_u: float, D: int

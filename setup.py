@@ -1,0 +1,9 @@
+"""Build of the one compiled part, ``tpinfer.em_kernel`` (the planar EM loop of ``tpinfer.tp_em``).
+
+Everything else is in pyproject.toml. ``optional=True``: without a C compiler the install goes on and
+``tpinfer.tp_em`` runs its Python loop, which gives the same numbers to rounding, more slowly.
+"""
+
+from setuptools import Extension, setup
+
+setup(ext_modules=[Extension("tpinfer.em_kernel", ["tpinfer/em_kernel.c"], optional=True)])
