@@ -121,11 +121,13 @@ def _task_options(task: Any, name: str) -> dict[str, Any]:
     return dict(hook(name) or {}) if callable(hook) else {}
 
 
-def _tp(name: str, cls: str = "TPInference", **preset: Any) -> MethodFactory:
+def _tp(name: str, cls: str = "TPInference", options_of: str | None = None, **preset: Any) -> MethodFactory:
+    """A TP method's factory: the task's frames, ``preset`` and the task's options for ``name`` (or for
+    ``options_of``: a variant takes the options of the method it varies)."""
     def factory(task: Any, seed: int | None) -> Any:  # noqa: ARG001  (deterministic)
         import tpinfer
 
-        return getattr(tpinfer, cls)(**{**_task_frames(task), **preset, **_task_options(task, name)})
+        return getattr(tpinfer, cls)(**{**_task_frames(task), **preset, **_task_options(task, options_of or name)})
     return factory
 
 
@@ -181,6 +183,12 @@ register_method("tp-auto", _tp("tp-auto", cls="TPInferenceEM", planar_axis="z", 
                 "demonstrations, each fold scored by its frame inference (the robot retrieval against the one "
                 "under the held-out true frames; one-standard-error rule, the match first); a task may hold a "
                 "round object's yaw (Cuppile's cup); yaw-only frames")
+register_method("tp-auto-rec", _tp("tp-auto-rec", cls="TPInferenceEM", options_of="tp-auto", planar_axis="z",
+                                    reg="auto", frame_fit="auto", reg_score="frames", unseen_relations="reconcile"),
+                color="darkorange", help="tp-auto, and where two of the robot model's frames stand as no training "
+                "demonstration had them, the pair reconciled step by step: the frame at least as sure in every "
+                "direction takes the other along through the training relation (tpinfer.reconcile); elsewhere "
+                "tp-auto's prediction exactly")
 register_method("tp-planar-true", _tp("tp-planar-true", planar_axis="z", reg="auto"), color="tab:gray",
                 true_frames=True,
                 help="a ceiling, not a method: tp-planar given the test demonstration's true task frames "

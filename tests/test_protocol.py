@@ -245,3 +245,14 @@ def test_test3_at_position_1_is_flagged_as_an_unseen_frame_relation():
     assert ["robot", "robot_cup"] in flags[1] and flags[2] == []
     p = protocol.fit_and_predict("cuppile", 1, 1, "promp", "test3", 0)
     assert protocol.unseen_relations(p.prediction) is None  # a method that reports none
+
+
+def test_test3_at_position_1_the_reconciled_pair_grasps_the_cup_the_product_misses():
+    """Physics both ways on the flagged episode: tp-auto's product lands the grasp halfway between the
+    robot's and the robot-cup frame's answers and the stacking fails; tp-auto-rec reconciles the pair
+    and stacks (tpinfer.reconcile)."""
+    product = protocol.run_episode("cuppile", 1, 1, "tp-auto", "test3", 0)
+    reconciled = protocol.run_episode("cuppile", 1, 1, "tp-auto-rec", "test3", 0)
+    assert product.unseen_frame_relations and reconciled.unseen_frame_relations
+    assert not product.success and reconciled.success, (product.failure, reconciled.failure)
+    assert reconciled.task_error_m < 0.005

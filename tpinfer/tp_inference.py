@@ -37,6 +37,7 @@ from tpinfer.frames import Frame
 from tpinfer.held_yaw import check_held_yaw, hold, mean_offsets
 from tpinfer.phase import estimate_phase_with, partial_observation, prefix_steps
 from tpinfer.procrustes import ProcrustesResult, frame_quality, planar_axis_index, similarity_fit
+from tpinfer.reconcile import reconciled_frames, retrieve_per_step
 from tpinfer.reg_rule import REG_GRID, ProcrustesOptions, RegChoice, choose_reg, local_scale
 from tpinfer.retrieval import retrieve_arrays
 from tpinfer.task_driven import THESIS_REG, TaskDrivenModel, local_points
@@ -45,6 +46,9 @@ from tpinfer.tp_partial import PartialTrace, Prior, infer_partial_frames, mean_f
 #: The value of ``reg`` / ``reg_weights`` / ``reg_product`` (λ) and of ``scaling`` / ``reflection``
 #: that chooses the setting from the training set.
 AUTO = "auto"
+#: What the robot retrieval does with a pair of frames whose relation training never showed
+#: (``unseen_relations``): the thesis' product, or the pair reconciled (:mod:`tpinfer.reconcile`).
+UNSEEN_RELATIONS = ("product", "reconcile")
 
 
 @dataclass(frozen=True)
@@ -272,6 +276,13 @@ class TPInference:
             ``reg_weights`` / ``reg_product`` None); ``reg_choice_`` then holds this search
             (scores: the mean frame score of the chosen estimator) and ``reg_frame_scores_`` the
             (estimators, λ, folds) scores.
+        unseen_relations: what the robot retrieval does with a pair of its frames whose relative
+            pose departs from every training demonstration's (``info["frame_relations"]``,
+            ``"unseen"``). ``"product"`` (default): the product of Gaussians (eq 3.5-3.6) as always,
+            which then lands between the two frames' answers. ``"reconcile"``: at each step the
+            frame that is at least as sure in every direction takes the other along through the
+            training relation (:mod:`tpinfer.reconcile`; rotation frames; ``info["reconciled"]``
+            lists the pairs). A prediction with no unseen pair is the same either way.
 
     **Scaling and mirror by evidence.** With ``scaling`` and/or ``reflection`` set to
     ``"auto"``, λ is resolved first (with the rigid fit), then every candidate setting
@@ -334,6 +345,7 @@ class TPInference:
         frame_fit: str = "match",
         held_yaw: Mapping[str, str] | None = None,
         reg_score: str = "movement",
+        unseen_relations: str = "product",
     ) -> None:
         self.human_frames = human_frames
         self.robot_frames = robot_frames
@@ -349,6 +361,7 @@ class TPInference:
         self.frame_fit = frame_fit
         self.held_yaw = held_yaw
         self.reg_score = reg_score
+        self.unseen_relations = unseen_relations
 
     # ------------------------------------------------------------------ fit
     def _check_frame_params(self) -> None:
@@ -374,6 +387,9 @@ class TPInference:
                                            or self.reg_product is not None):
             raise ParameterError("TPInference: reg_score='frames' scores the choice of reg='auto'; give reg='auto' "
                                  "and leave reg_weights and reg_product None")
+        if not isinstance(self.unseen_relations, str) or self.unseen_relations not in UNSEEN_RELATIONS:
+            raise ParameterError(f"TPInference: unseen_relations must be one of {UNSEEN_RELATIONS}, got "
+                                 f"{self.unseen_relations!r}")
         if not isinstance(self.frame_fit, str) or self.frame_fit not in (*FRAME_FITS, AUTO):
             raise ParameterError(f"TPInference: frame_fit must be 'match' (the thesis), 'likelihood' or 'auto' "
                                  f"(chosen from the training demonstrations), got {self.frame_fit!r}")
@@ -776,11 +792,13 @@ class TPInference:
                     f"known_frames={{{name!r}: Frame(A, b)}}"
                 )
             frames[name] = known[name]
-        mean, cov = retrieve(self.robot_model_, frames)
         relations = [rel.departure(frames) for rel in self.frame_relations_]
         for rel in relations:  # an inferred frame's departure may be the inference's error, not the setup's
             rel["inferred"] = any(n in residuals for n in rel["frames"])
+        mean, cov, reconciled = self._retrieve_robot(frames, relations)
         info = {"residuals": residuals, "inferred": tuple(residuals), **extra, "frame_relations": relations}
+        if reconciled:
+            info["reconciled"] = reconciled
         if partial is not None:
             info.setdefault("phase", partial.phase)
             info.setdefault("matched_steps", h.shape[0])
@@ -788,6 +806,20 @@ class TPInference:
                         human=retrieve(self.human_model_, frames)[0])
         return Prediction(robot=mean, robot_cov=cov, frames=frames, gripper=self.gripper_.copy(), info=info,
                           frame_quality=quality)
+
+    def _retrieve_robot(self, frames: dict[str, Frame], relations: list[dict]
+                        ) -> tuple[np.ndarray, np.ndarray, list[tuple[str, str]]]:
+        """The robot retrieval (eq 3.3-3.6), with ``unseen_relations="reconcile"`` the unseen pairs of
+        rotation frames reconciled (:mod:`tpinfer.reconcile`); and the pairs reconciled."""
+        unseen = [tuple(r["frames"]) for r in relations if r["unseen"]]
+        if self.unseen_relations == "reconcile" and unseen:
+            model = self.robot_model_
+            unseen = [p for p in unseen if frames[p[0]].is_rotation() and frames[p[1]].is_rotation()]
+            if unseen:
+                A, b = reconciled_frames(model.frame_names_, frames, self.frame_relations_, unseen,
+                                         model.precisions_)
+                return *retrieve_per_step(model.means_, model.precisions_, A, b), unseen
+        return *retrieve(self.robot_model_, frames), []
 
     def _observe_partial(self, human, phase, sample_dt) -> PartialObservation:
         """The checked first part of a movement and its phase (given or estimated)."""
@@ -807,5 +839,5 @@ class TPInference:
         return estimate_phase_with(y, self.human_mean_, dt, self.human_duration_)
 
 
-__all__ = ["AUTO", "FRAMES_REG_GRID", "FRAME_FITS", "REG_SCORE_CHOICES", "FrameFitChoice", "PartialObservation",
-           "SimilarityChoice", "TPInference", "one_se_choice", "prefix_steps", "retrieve"]
+__all__ = ["AUTO", "FRAMES_REG_GRID", "FRAME_FITS", "REG_SCORE_CHOICES", "UNSEEN_RELATIONS", "FrameFitChoice",
+           "PartialObservation", "SimilarityChoice", "TPInference", "one_se_choice", "prefix_steps", "retrieve"]

@@ -1,0 +1,128 @@
+"""Retrieval when two robot-model frames stand as training never showed: reconcile them, step by step.
+
+Where two frames kept one relative pose in every training demonstration, the model cannot tell
+from which of the two a part of the movement is seen (:mod:`tpinfer.frame_relations`). In a
+direction the relation never varied both frames' Gaussians are equally tight, and when a new
+situation moves the frames apart, the product of Gaussians (eq 3.5-3.6) lands halfway between
+their answers (Test 3, position 1: the robot's cup 0.49 m from its training spot relative to the
+robot, the grasp 170 mm off; ``scripts/grasp_split.py``).
+
+What the training data do say is in the other directions: at the grasp the robot-cup frame's
+Gaussian is tight every way, the robot frame's wide along the line the training cup spots lie
+on. The simpler account of the data is that the hand goes with the frame that is at least as
+sure in every direction. Here that frame has the authority at that step:
+
+* **Authority** (:func:`authority`): with frame a's precision ``P_a`` and frame b's ``P_b`` turned
+  into a's axes by the training relation's mean rotation, the generalised eigenvalues
+  ``e_1 <= ... <= e_D`` of ``(P_b, P_a)`` say how much surer b is than a along each direction.
+  b is at least as sure in every direction when ``e_1 >= 1``, a when ``e_D <= 1``; the score
+  ``log(e_1 e_D)`` is positive when b's largest advantage outweighs its largest disadvantage,
+  and b's authority is ``α = 1 / (1 + exp(-k · score))``, with :data:`SHARPNESS` ``k`` (a factor
+  e in ``e_1 e_D`` gives b 98 %); smoothed over the steps by a Gaussian of
+  :data:`SMOOTH_STEPS` so that the retrieval does not jump where the authority changes hands.
+* **Reconciled frames** (:func:`reconciled_frames`): at step t frame a is moved toward the pose
+  frame b implies through the training relation (``a* = b ∘ rel⁻¹``) by ``α_t``, and frame b
+  toward the pose a implies (``b* = a ∘ rel``) by ``1 - α_t`` (rotations along the geodesic,
+  origins along the line): the two then agree at the answer of the frame with the authority.
+  Pairs are taken in the order of :func:`tpinfer.frame_relations.frame_relations`, each on the
+  poses the pairs before it left.
+* The retrieval is eq 3.3-3.6 with these per-step frames (:func:`retrieve_per_step`).
+
+Only pairs flagged ``unseen`` are reconciled; everything else is the product as the thesis has it,
+so a prediction whose frames training did show is unchanged bit for bit. Rotation frames only (a
+scaled or mirrored frame is left to the product).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+from scipy.spatial.transform import Rotation
+
+from tpinfer.frame_relations import FrameRelation
+from tpinfer.frames import Frame
+from tpinfer.small_linalg import inv_sym
+
+#: ``k`` of the authority's logistic (module docstring).
+SHARPNESS = 4.0
+#: The standard deviation of the authority's smoothing over the steps (of T = 200), in steps.
+SMOOTH_STEPS = 4.0
+
+
+def authority(relation: FrameRelation, prec_first: np.ndarray, prec_second: np.ndarray) -> np.ndarray:
+    """The second frame's authority α_t in [0, 1] over the first, per step (module docstring).
+
+    Args:
+        relation: the pair's training relation (its ``rotation`` turns the second frame's axes
+            into the first's).
+        prec_first, prec_second: (T, D, D) the two frames' local precisions (the robot model's).
+    """
+    R = relation.rotation
+    P_b = R @ prec_second @ R.T
+    L_inv = np.linalg.inv(np.linalg.cholesky(prec_first))
+    e = np.linalg.eigvalsh(L_inv @ P_b @ np.swapaxes(L_inv, -1, -2))
+    score = np.log(np.maximum(e[:, 0], 1e-300)) + np.log(np.maximum(e[:, -1], 1e-300))
+    alpha = 1.0 / (1.0 + np.exp(-SHARPNESS * score))
+    return np.clip(gaussian_filter1d(alpha, SMOOTH_STEPS, mode="nearest"), 0.0, 1.0)
+
+
+def _toward(A: np.ndarray, b: np.ndarray, A_to: np.ndarray, b_to: np.ndarray, w: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Per-step poses (T, D, D), (T, D) moved from ``(A, b)`` (per step) toward ``(A_to, b_to)`` by ``w`` (T,)."""
+    D = A.shape[-1]
+    delta = A_to @ np.swapaxes(A, -1, -2)  # the turn from A to A_to, per step
+    if D == 2:
+        ang = np.arctan2(delta[:, 1, 0], delta[:, 0, 0]) * w
+        c, s = np.cos(ang), np.sin(ang)
+        turn = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+    else:
+        turn = Rotation.from_rotvec(Rotation.from_matrix(delta).as_rotvec() * w[:, None]).as_matrix()
+    return turn @ A, b + w[:, None] * (b_to - b)
+
+
+def reconciled_frames(names: Sequence[str], frames: Mapping[str, Frame], relations: Sequence[FrameRelation],
+                      unseen: Sequence[tuple[str, str]], precisions: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Per-step frames (F, T, D, D) and origins (F, T, D) with every ``unseen`` pair reconciled.
+
+    Args:
+        names: the robot model's F frame names; frames: a rotation frame for each.
+        relations: the model's training relations; unseen: the (first, second) pairs to reconcile.
+        precisions: (F, T, D, D) the robot model's local precisions.
+    """
+    T = precisions.shape[1]
+    A = np.stack([np.broadcast_to(frames[n].A, (T, *frames[n].A.shape)) for n in names]).copy()
+    b = np.stack([np.broadcast_to(frames[n].b, (T, frames[n].b.shape[0])) for n in names]).copy()
+    idx = {n: i for i, n in enumerate(names)}
+    for rel in relations:
+        if (rel.first, rel.second) not in unseen:
+            continue
+        i, j = idx[rel.first], idx[rel.second]
+        alpha = authority(rel, precisions[i], precisions[j])
+        R, off = rel.rotation, rel.offset
+        A_i_star = A[j] @ R.T  # the first frame as the second implies it: a* = b ∘ rel⁻¹
+        b_i_star = b[j] - np.einsum("tij,j->ti", A_i_star, off)
+        A_j_star = A[i] @ R  # the second as the first implies it: b* = a ∘ rel
+        b_j_star = b[i] + np.einsum("tij,j->ti", A[i], off)
+        new_i = _toward(A[i], b[i], A_i_star, b_i_star, alpha)
+        new_j = _toward(A[j], b[j], A_j_star, b_j_star, 1.0 - alpha)
+        (A[i], b[i]), (A[j], b[j]) = new_i, new_j
+    return A, b
+
+
+def retrieve_per_step(means: np.ndarray, precisions: np.ndarray, A: np.ndarray, b: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Eq 3.3-3.6 with a frame per step: means (F, T, D), precisions (F, T, D, D), A (F, T, D, D),
+    b (F, T, D). Returns the mean (T, D) and covariance (T, D, D)."""
+    a_inv = np.linalg.inv(A)
+    prec = np.swapaxes(a_inv, -1, -2) @ precisions @ a_inv  # (F, T, D, D), eq 3.4 as precisions
+    mu = np.einsum("ftij,ftj->fti", A, means) + b  # eq 3.3
+    cov = inv_sym(prec.sum(axis=0))
+    if cov.shape[-1] > 3:
+        cov = 0.5 * (cov + np.swapaxes(cov, -1, -2))
+    return np.einsum("tij,tj->ti", cov, np.einsum("ftij,ftj->ti", prec, mu)), cov
+
+
+__all__ = ["SHARPNESS", "SMOOTH_STEPS", "authority", "reconciled_frames", "retrieve_per_step"]
