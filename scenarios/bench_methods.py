@@ -63,18 +63,24 @@ def tp_demos(rng: np.random.Generator, n: int = 9, steps: int = 200) -> list[Dem
     return frame_demos(rng, n, steps, warp=0.0)
 
 
-def frame_demos(rng: np.random.Generator, n: int = 9, steps: int = 200, warp: float = 0.15) -> list[Demonstration]:
+def frame_demos(rng: np.random.Generator, n: int = 9, steps: int = 200, warp: float = 0.15,
+                object_at: tuple[float, float, float] | None = None) -> list[Demonstration]:
     """``n`` demonstrations with a human, a robot and an object frame (yaw + position), D = 3, in [m].
 
     The human moves from its own frame to the object (a cosine blend of one local
     shape seen from both), at a time warp of its own (±``warp`` of the phase), with
-    5 mm noise; the robot likewise towards the object; the TP-EM bench data.
+    5 mm noise; the robot likewise towards the object; the TP-EM bench data. With
+    ``object_at`` the object stands at that point of the robot frame (2 mm jitter), with
+    its yaw, in every demonstration: Test 3's robot and robot cup, a pair training never moves apart.
     """
     s = np.linspace(0.0, 1.0, steps)
     out = []
     for _ in range(n):
         fr = {k: Frame.from_yaw(rng.uniform(-0.5, 0.5), rng.normal(scale=0.3, size=3)) for k in ("human", "object",
                                                                                                   "robot")}
+        if object_at is not None:
+            at = np.asarray(object_at) + rng.normal(scale=0.002, size=3)
+            fr["object"] = Frame(fr["robot"].A, fr["robot"].apply(at))
         u = s + warp * rng.uniform(-1.0, 1.0) * np.sin(np.pi * s)
         a = (0.5 - 0.5 * np.cos(np.pi * u))[:, None]
         local = np.stack([0.3 * np.sin(np.pi * u), 0.2 * np.sin(2 * np.pi * u), 0.15 * u**2], axis=1)
@@ -140,8 +146,27 @@ def bench_tp_em(quick: bool = False) -> dict[str, float]:
             lambda: planar.predict(prefix, known_frames=known, phase="auto"), repeats=reps)
         out["tp_em_partial_predict_ms"] = median_ms(
             lambda: model_em.predict(prefix, known_frames=known, phase="auto"), repeats=reps)
+        out.update(bench_unseen_relation(reps))
     out["tp_em_over_planar_predict"] = out["tp_em_predict_ms"] / out["tp_planar_predict_ms"]
     out["tp_ml_over_planar_predict"] = out["tp_ml_predict_ms"] / out["tp_planar_predict_ms"]
+    return out
+
+
+def bench_unseen_relation(reps: int) -> dict[str, float]:
+    """``tp_auto_rec_unseen_predict_ms``: ``tp-auto-rec``'s predict where its robot-model pair (robot,
+    object) stands as training never had it (the object 0.5 m from its training spot relative to the
+    robot), so that the pair is reconciled (``tp_auto_rec_reconciled`` 1), and ``tp-auto``'s on the same."""
+    rng = np.random.default_rng(2)
+    train = frame_demos(rng, object_at=(0.3, 0.2, 0.0))
+    test = frame_demos(rng, n=1, object_at=(0.3, -0.3, 0.0))[0]
+    known = {k: test.frames[k] for k in ("human", "robot")}
+    out = {}
+    for key, extra in (("tp_auto_rec_unseen", {"unseen_relations": "reconcile"}), ("tp_auto_unseen", {})):
+        model = TPInferenceEM(planar_axis="z", reg="auto", frame_fit="auto", reg_score="frames", **extra).fit(train)
+        out[f"{key}_predict_ms"] = median_ms(lambda m=model: m.predict(test.human, known_frames=known), repeats=reps)
+        if extra:
+            out["tp_auto_rec_reconciled"] = float(bool(model.predict(test.human, known_frames=known).info.get(
+                "reconciled")))
     return out
 
 

@@ -5,7 +5,7 @@ import pytest
 
 from tpinfer import Demonstration, Frame, ParameterError, TPInference
 from tpinfer.frame_relations import FrameRelation
-from tpinfer.reconcile import authority, reconciled_frames
+from tpinfer.reconcile import _turn, authority, reconciled_frames, relation_authorities
 
 T = 200
 S = np.linspace(0.0, 1.0, T)[:, None]
@@ -86,7 +86,7 @@ def test_reconciled_frames_move_along_the_geodesic():
     now = {"a": Frame.from_yaw(1.0, [0.0, 0.0, 0.0]), "b": Frame.from_yaw(-0.5, [1.0, 1.0, 0.0])}
     eye = np.broadcast_to(np.eye(3), (2, T, 3, 3)).copy()
     eye[0] *= 1e3  # frame a far surer than b at every step: b is taken along
-    A, b = reconciled_frames(("a", "b"), now, [rel], [("a", "b")], eye)
+    A, b = reconciled_frames(("a", "b"), now, [rel], [("a", "b")], relation_authorities(("a", "b"), [rel], eye))
     implied = now["a"].compose(Frame(rel.rotation, rel.offset))
     np.testing.assert_allclose(A[1], np.broadcast_to(implied.A, (T, 3, 3)), atol=1e-6)
     np.testing.assert_allclose(b[1], np.broadcast_to(implied.b, (T, 3)), atol=1e-6)
@@ -100,3 +100,15 @@ def test_unseen_relations_is_checked():
     with pytest.raises(ParameterError, match="unseen_relations"):
         TPInference(human_frames=("human",), robot_frames=("robot", "robot_cup"),
                     unseen_relations="average").fit([demo(rng, (0.28, 0.24, 0.0)) for _ in range(4)])
+
+
+def test_the_turn_scales_the_angle_about_the_same_axis():
+    rng = np.random.default_rng(5)
+    from scipy.spatial.transform import Rotation
+
+    rotvec = rng.normal(size=(T, 3))
+    rotvec *= (rng.uniform(0.0, 3.0, T) / np.linalg.norm(rotvec, axis=1))[:, None]  # up to 3 rad, short of a half turn
+    w = rng.uniform(0.0, 1.0, T)
+    want = Rotation.from_rotvec(rotvec * w[:, None]).as_matrix()
+    np.testing.assert_allclose(_turn(Rotation.from_rotvec(rotvec).as_matrix(), w), want, atol=1e-9)
+    np.testing.assert_allclose(_turn(np.broadcast_to(np.eye(3), (T, 3, 3)), w), np.broadcast_to(np.eye(3), (T, 3, 3)))

@@ -68,55 +68,79 @@ def authority(relation: FrameRelation, prec_first: np.ndarray, prec_second: np.n
     return np.clip(gaussian_filter1d(alpha, SMOOTH_STEPS, mode="nearest"), 0.0, 1.0)
 
 
-def _toward(A: np.ndarray, b: np.ndarray, A_to: np.ndarray, b_to: np.ndarray, w: np.ndarray
-            ) -> tuple[np.ndarray, np.ndarray]:
-    """Per-step poses (T, D, D), (T, D) moved from ``(A, b)`` (per step) toward ``(A_to, b_to)`` by ``w`` (T,)."""
-    D = A.shape[-1]
-    delta = A_to @ np.swapaxes(A, -1, -2)  # the turn from A to A_to, per step
-    if D == 2:
+def relation_authorities(names: Sequence[str], relations: Sequence[FrameRelation], precisions: np.ndarray
+                         ) -> dict[tuple[str, str], np.ndarray]:
+    """:func:`authority` of every relation's second frame over its first (a fitted model's, computed once)."""
+    idx = {n: i for i, n in enumerate(names)}
+    return {(r.first, r.second): authority(r, precisions[idx[r.first]], precisions[idx[r.second]])
+            for r in relations}
+
+
+def _turn(delta: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """The rotations ``delta`` (T, D, D) scaled in angle by ``w`` (T,): about the same axis, ``w`` times
+    the angle (D = 3 by Rodrigues' formula from the axis-angle of ``delta``; D = 2 the plane's angle)."""
+    if delta.shape[-1] == 2:
         ang = np.arctan2(delta[:, 1, 0], delta[:, 0, 0]) * w
         c, s = np.cos(ang), np.sin(ang)
-        turn = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
-    else:
-        turn = Rotation.from_rotvec(Rotation.from_matrix(delta).as_rotvec() * w[:, None]).as_matrix()
-    return turn @ A, b + w[:, None] * (b_to - b)
+        return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+    skew = 0.5 * np.stack([delta[:, 2, 1] - delta[:, 1, 2], delta[:, 0, 2] - delta[:, 2, 0],
+                           delta[:, 1, 0] - delta[:, 0, 1]], -1)  # sin θ · axis
+    ang = np.arctan2(np.linalg.norm(skew, axis=1), 0.5 * (np.trace(delta, axis1=1, axis2=2) - 1.0))
+    axis = np.zeros_like(skew)
+    big = ang > 1e-12
+    if np.any(big & (ang > np.pi - 1e-6)):  # a half turn: the axis from the symmetric part
+        return Rotation.from_rotvec(Rotation.from_matrix(delta).as_rotvec() * w[:, None]).as_matrix()
+    axis[big] = skew[big] / np.sin(ang[big])[:, None]
+    a = ang * w
+    K = np.zeros(delta.shape)
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -axis[:, 2], axis[:, 1], -axis[:, 0]
+    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = axis[:, 2], -axis[:, 1], axis[:, 0]
+    return np.eye(3) + np.sin(a)[:, None, None] * K + (1.0 - np.cos(a))[:, None, None] * (K @ K)
+
+
+def _toward(A: np.ndarray, b: np.ndarray, A_to: np.ndarray, b_to: np.ndarray, w: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Per-step poses (T, D, D), (T, D) moved from ``(A, b)`` (per step) toward ``(A_to, b_to)`` by ``w`` (T,):
+    the rotation along the geodesic, the origin along the line."""
+    return _turn(A_to @ np.swapaxes(A, -1, -2), w) @ A, b + w[:, None] * (b_to - b)
 
 
 def reconciled_frames(names: Sequence[str], frames: Mapping[str, Frame], relations: Sequence[FrameRelation],
-                      unseen: Sequence[tuple[str, str]], precisions: np.ndarray
+                      unseen: Sequence[tuple[str, str]], authorities: Mapping[tuple[str, str], np.ndarray]
                       ) -> tuple[np.ndarray, np.ndarray]:
     """Per-step frames (F, T, D, D) and origins (F, T, D) with every ``unseen`` pair reconciled.
 
     Args:
         names: the robot model's F frame names; frames: a rotation frame for each.
         relations: the model's training relations; unseen: the (first, second) pairs to reconcile.
-        precisions: (F, T, D, D) the robot model's local precisions.
+        authorities: ``{(first, second): (T,) α}`` of :func:`relation_authorities`.
     """
-    T = precisions.shape[1]
-    A = np.stack([np.broadcast_to(frames[n].A, (T, *frames[n].A.shape)) for n in names]).copy()
-    b = np.stack([np.broadcast_to(frames[n].b, (T, frames[n].b.shape[0])) for n in names]).copy()
+    T = next(iter(authorities.values())).shape[0]
+    A = np.stack([np.broadcast_to(frames[n].A, (T, *frames[n].A.shape)) for n in names])
+    b = np.stack([np.broadcast_to(frames[n].b, (T, frames[n].b.shape[0])) for n in names])
     idx = {n: i for i, n in enumerate(names)}
     for rel in relations:
         if (rel.first, rel.second) not in unseen:
             continue
         i, j = idx[rel.first], idx[rel.second]
-        alpha = authority(rel, precisions[i], precisions[j])
+        alpha = authorities[(rel.first, rel.second)]
         R, off = rel.rotation, rel.offset
         A_i_star = A[j] @ R.T  # the first frame as the second implies it: a* = b ∘ rel⁻¹
-        b_i_star = b[j] - np.einsum("tij,j->ti", A_i_star, off)
+        b_i_star = b[j] - A_i_star @ off
         A_j_star = A[i] @ R  # the second as the first implies it: b* = a ∘ rel
-        b_j_star = b[i] + np.einsum("tij,j->ti", A[i], off)
+        b_j_star = b[i] + A[i] @ off
         new_i = _toward(A[i], b[i], A_i_star, b_i_star, alpha)
         new_j = _toward(A[j], b[j], A_j_star, b_j_star, 1.0 - alpha)
         (A[i], b[i]), (A[j], b[j]) = new_i, new_j
     return A, b
 
 
-def retrieve_per_step(means: np.ndarray, precisions: np.ndarray, A: np.ndarray, b: np.ndarray
-                      ) -> tuple[np.ndarray, np.ndarray]:
+def retrieve_per_step(means: np.ndarray, precisions: np.ndarray, A: np.ndarray, b: np.ndarray,
+                      rotations: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Eq 3.3-3.6 with a frame per step: means (F, T, D), precisions (F, T, D, D), A (F, T, D, D),
-    b (F, T, D). Returns the mean (T, D) and covariance (T, D, D)."""
-    a_inv = np.linalg.inv(A)
+    b (F, T, D); ``rotations``: every A is a rotation (its inverse its transpose). Returns the mean
+    (T, D) and covariance (T, D, D)."""
+    a_inv = np.swapaxes(A, -1, -2) if rotations else np.linalg.inv(A)
     prec = np.swapaxes(a_inv, -1, -2) @ precisions @ a_inv  # (F, T, D, D), eq 3.4 as precisions
     mu = np.einsum("ftij,ftj->fti", A, means) + b  # eq 3.3
     cov = inv_sym(prec.sum(axis=0))
@@ -125,4 +149,4 @@ def retrieve_per_step(means: np.ndarray, precisions: np.ndarray, A: np.ndarray, 
     return np.einsum("tij,tj->ti", cov, np.einsum("ftij,ftj->ti", prec, mu)), cov
 
 
-__all__ = ["SHARPNESS", "SMOOTH_STEPS", "authority", "reconciled_frames", "retrieve_per_step"]
+__all__ = ["SHARPNESS", "SMOOTH_STEPS", "authority", "reconciled_frames", "relation_authorities", "retrieve_per_step"]

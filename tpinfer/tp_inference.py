@@ -37,7 +37,7 @@ from tpinfer.frames import Frame
 from tpinfer.held_yaw import check_held_yaw, hold, mean_offsets
 from tpinfer.phase import estimate_phase_with, partial_observation, prefix_steps
 from tpinfer.procrustes import ProcrustesResult, frame_quality, planar_axis_index, similarity_fit
-from tpinfer.reconcile import reconciled_frames, retrieve_per_step
+from tpinfer.reconcile import reconciled_frames, relation_authorities, retrieve_per_step
 from tpinfer.reg_rule import REG_GRID, ProcrustesOptions, RegChoice, choose_reg, local_scale
 from tpinfer.retrieval import retrieve_arrays
 from tpinfer.task_driven import THESIS_REG, TaskDrivenModel, local_points
@@ -486,6 +486,9 @@ class TPInference:
         self._fit_fixed(demos, scaling, reflection, float(reg_w), float(reg_p))
         self.reg_choice_ = choice
         self.frame_relations_ = frame_relations(self.robot_model_.frame_names_, [d.frames for d in demos])
+        self.relation_authority_ = (relation_authorities(self.robot_model_.frame_names_, self.frame_relations_,
+                                                         self.robot_model_.precisions_)
+                                    if self.unseen_relations == "reconcile" else {})
         self.held_yaw_ = mean_offsets([d.frames for d in demos], held, axis) if held else {}
         return self
 
@@ -814,11 +817,12 @@ class TPInference:
         unseen = [tuple(r["frames"]) for r in relations if r["unseen"]]
         if self.unseen_relations == "reconcile" and unseen:
             model = self.robot_model_
-            unseen = [p for p in unseen if frames[p[0]].is_rotation() and frames[p[1]].is_rotation()]
+            rotation = {n: frames[n].is_rotation() for n in model.frame_names_}
+            unseen = [p for p in unseen if rotation[p[0]] and rotation[p[1]]]
             if unseen:
                 A, b = reconciled_frames(model.frame_names_, frames, self.frame_relations_, unseen,
-                                         model.precisions_)
-                return *retrieve_per_step(model.means_, model.precisions_, A, b), unseen
+                                         self.relation_authority_)
+                return *retrieve_per_step(model.means_, model.precisions_, A, b, all(rotation.values())), unseen
         return *retrieve(self.robot_model_, frames), []
 
     def _observe_partial(self, human, phase, sample_dt) -> PartialObservation:
