@@ -1,7 +1,9 @@
 """Build of the one compiled part, ``tpinfer.em_kernel`` (the planar EM loop of ``tpinfer.tp_em``).
 
 Everything else is in pyproject.toml. ``optional=True``: without a C compiler the install goes on and
-``tpinfer.tp_em`` runs its Python loop, which gives the same numbers to rounding, more slowly.
+``tpinfer.tp_em`` runs its Python loop, which gives the same numbers to rounding, more slowly. After editing
+``tpinfer/em_kernel.c`` rebuild it (``pip install -e .`` again, or ``python setup.py build_ext --inplace``):
+an editable install keeps the built file until then.
 """
 
 from setuptools import Extension, setup

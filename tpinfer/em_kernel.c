@@ -149,6 +149,7 @@ static const char planar_doc[] =
     "work: (4 T,) scratch. Returns (iterations, converged, A, b, scale, M, pi, kappa, residual).";
 
 static PyObject *em_planar(PyObject *self, PyObject *args) {
+    (void)self;
     PyObject *oX, *oY, *oc, *oh, *oA0, *ob0, *orr, *ohist, *owork;
     double s0, kappa, pi, floor_, log_u, tol_m, tol_rad, pi_lo, pi_hi, x0[3], y0[3];
     int axis, scaling, reflection, max_iter;
@@ -266,6 +267,7 @@ static PyMethodDef methods[] = {
 static struct PyModuleDef module = {
     PyModuleDef_HEAD_INIT, "tpinfer.em_kernel",
     "The EM loop of tpinfer.tp_em.em_match for planar frames, compiled (see em_kernel.c).", -1, methods,
+    NULL, NULL, NULL, NULL,
 };
 
 PyMODINIT_FUNC PyInit_em_kernel(void) { return PyModule_Create(&module); }

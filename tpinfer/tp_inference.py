@@ -302,7 +302,10 @@ class TPInference:
     ``scaling_``, ``reflection_`` (the settings used) and ``similarity_choice_``
     (:class:`SimilarityChoice` of an ``"auto"`` choice, else None); ``axis_`` (the
     planar axis index or None) and ``frame_issues_`` (frames the training data do not
-    let the configured Procrustes infer, with the reason).
+    let the configured Procrustes infer, with the reason); ``frame_relations_`` (the
+    robot model's pairs of frames as training had them, :mod:`tpinfer.frame_relations`) and,
+    with ``unseen_relations="reconcile"``, ``relation_authority_`` (``{pair: (T,) α}``,
+    :func:`tpinfer.reconcile.relation_authorities`).
 
     **Partial observation** (thesis §7.1; ``supports_partial``): ``predict(prefix,
     known_frames, phase=..., sample_dt=...)`` takes the first part (n, D) of a movement.
