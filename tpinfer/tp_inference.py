@@ -798,7 +798,7 @@ class TPInference:
                     f"known_frames={{{name!r}: Frame(A, b)}}"
                 )
             frames[name] = known[name]
-        relations = [rel.departure(frames) for rel in self.frame_relations_]
+        relations = [rel.departure(frames) for rel in getattr(self, "frame_relations_", ())]
         for rel in relations:  # an inferred frame's departure may be the inference's error, not the setup's
             rel["inferred"] = any(n in residuals for n in rel["frames"])
         mean, cov, reconciled = self._retrieve_robot(frames, relations)
@@ -818,7 +818,7 @@ class TPInference:
         """The robot retrieval (eq 3.3-3.6), with ``unseen_relations="reconcile"`` the unseen pairs of
         rotation frames reconciled (:mod:`tpinfer.reconcile`); and the pairs reconciled."""
         unseen = [tuple(r["frames"]) for r in relations if r["unseen"]]
-        if self.unseen_relations == "reconcile" and unseen:
+        if getattr(self, "unseen_relations", "product") == "reconcile" and unseen:  # (a subclass may not set it)
             model = self.robot_model_
             rotation = {n: frames[n].is_rotation() for n in model.frame_names_}
             unseen = [p for p in unseen if rotation[p[0]] and rotation[p[1]]]
