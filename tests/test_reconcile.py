@@ -112,3 +112,16 @@ def test_the_turn_scales_the_angle_about_the_same_axis():
     want = Rotation.from_rotvec(rotvec * w[:, None]).as_matrix()
     np.testing.assert_allclose(_turn(Rotation.from_rotvec(rotvec).as_matrix(), w), want, atol=1e-9)
     np.testing.assert_allclose(_turn(np.broadcast_to(np.eye(3), (T, 3, 3)), w), np.broadcast_to(np.eye(3), (T, 3, 3)))
+
+
+def test_a_model_without_the_new_attributes_predicts_with_the_product():
+    """A subclass that fits or constructs its own way may set neither ``frame_relations_`` nor
+    ``unseen_relations``: its prediction is the product, without relations."""
+    rng = np.random.default_rng(6)
+    model = fitted("reconcile", rng)
+    test = demo(rng, (0.28, -0.24, 0.0))
+    want = TPInference.predict(fitted("product", np.random.default_rng(6)), test.human, known_frames=test.frames)
+    del model.frame_relations_, model.unseen_relations
+    got = model.predict(test.human, known_frames=test.frames)
+    assert got.info["frame_relations"] == [] and "reconciled" not in got.info
+    np.testing.assert_array_equal(got.robot, want.robot)
