@@ -40,6 +40,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation
+from scipy.special import expit
 
 from tpinfer.frame_relations import FrameRelation
 from tpinfer.frames import Frame
@@ -64,7 +65,7 @@ def authority(relation: FrameRelation, prec_first: np.ndarray, prec_second: np.n
     L_inv = np.linalg.inv(np.linalg.cholesky(prec_first))
     e = np.linalg.eigvalsh(L_inv @ P_b @ np.swapaxes(L_inv, -1, -2))
     score = np.log(np.maximum(e[:, 0], 1e-300)) + np.log(np.maximum(e[:, -1], 1e-300))
-    alpha = 1.0 / (1.0 + np.exp(-SHARPNESS * score))
+    alpha = expit(SHARPNESS * score)  # 1 / (1 + exp(-k score)), without overflow
     return np.clip(gaussian_filter1d(alpha, SMOOTH_STEPS, mode="nearest"), 0.0, 1.0)
 
 
