@@ -27,6 +27,11 @@ def grasp_step(demos) -> int:
     return int(round(np.mean([d.meta["instance"].events["robot_grasp"] for d in demos]) * (demos[0].steps - 1)))
 
 
+def spot(d) -> np.ndarray:
+    """The robot cup's spot in ``d``'s robot frame, in [m]."""
+    return d.frames["robot"].apply_inverse(d.frames["robot_cup"].b)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", default="cuppile")
@@ -47,7 +52,6 @@ def main() -> None:
         w, V = np.linalg.eigh(np.linalg.inv(rm.precisions_[f, g])[:2, :2])
         print(f"  {name:10s} in-plane sd {np.round(1e3 * np.sqrt(w), 2)} mm along {np.round(V.T, 2).tolist()}")
         axes = V if name == "robot" else axes
-    spot = lambda d: d.frames["robot"].A.T @ (d.frames["robot_cup"].b - d.frames["robot"].b)  # noqa: E731
     mean = np.mean([spot(d) for d in train], axis=0)
     errs, halves = [], []
     for k in numbers:

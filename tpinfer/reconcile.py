@@ -44,7 +44,7 @@ from scipy.special import expit
 
 from tpinfer.frame_relations import FrameRelation
 from tpinfer.frames import Frame
-from tpinfer.small_linalg import inv_sym
+from tpinfer.retrieval import product_gaussian
 
 #: ``k`` of the authority's logistic (module docstring).
 SHARPNESS = 4.0
@@ -144,10 +144,7 @@ def retrieve_per_step(means: np.ndarray, precisions: np.ndarray, A: np.ndarray, 
     a_inv = np.swapaxes(A, -1, -2) if rotations else np.linalg.inv(A)
     prec = np.swapaxes(a_inv, -1, -2) @ precisions @ a_inv  # (F, T, D, D), eq 3.4 as precisions
     mu = np.einsum("ftij,ftj->fti", A, means) + b  # eq 3.3
-    cov = inv_sym(prec.sum(axis=0))
-    if cov.shape[-1] > 3:
-        cov = 0.5 * (cov + np.swapaxes(cov, -1, -2))
-    return np.einsum("tij,tj->ti", cov, np.einsum("ftij,ftj->ti", prec, mu)), cov
+    return product_gaussian(prec.sum(axis=0), np.einsum("ftij,ftj->ti", prec, mu))
 
 
 __all__ = ["SHARPNESS", "SMOOTH_STEPS", "authority", "reconciled_frames", "relation_authorities", "retrieve_per_step"]

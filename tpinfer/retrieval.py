@@ -63,11 +63,16 @@ def fuse(frame_names: Sequence[str], means: np.ndarray, precisions: np.ndarray,
         contrib = np.einsum("tij,tj->ti", prec, mu)
         prec_sum = prec if prec_sum is None else prec_sum + prec
         info = contrib if info is None else info + contrib
+    return product_gaussian(prec_sum, info)
+
+
+def product_gaussian(prec_sum: np.ndarray, info: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eq 3.5-3.6 from the summed world precisions (T, D, D) and informations ``Σ_j P_j μ_j`` (T, D):
+    the mean (T, D) and the covariance (T, D, D)."""
     cov = inv_sym(prec_sum)  # D <= 3: symmetric by construction (the upper triangle's cofactors)
     if cov.shape[-1] > 3:
         cov = 0.5 * (cov + np.swapaxes(cov, -1, -2))
-    mean = np.einsum("tij,tj->ti", cov, info)
-    return mean, cov
+    return np.einsum("tij,tj->ti", cov, info), cov
 
 
-__all__ = ["fuse", "retrieve_arrays"]
+__all__ = ["fuse", "product_gaussian", "retrieve_arrays"]

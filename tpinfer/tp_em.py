@@ -315,6 +315,11 @@ def em_match(X: np.ndarray, Y: np.ndarray, w: np.ndarray, start: ProcrustesResul
     ``tpinfer/em_kernel.c``); they agree to rounding (tests/test_em_kernel.py).
     """
     T, D = X.shape
+    if kernel not in ("auto", "python", "c"):
+        raise ParameterError(f"em_match: kernel must be 'auto', 'python' or 'c', got {kernel!r}")
+    compiled = kernel == "c" or (kernel == "auto" and em_kernel is not None and axis is not None and D == 3)
+    if compiled and (em_kernel is None or axis is None or D != 3):
+        raise ParameterError("em_match: kernel='c' needs tpinfer.em_kernel built and a planar axis with D = 3")
     c = np.maximum(T * w, 1e-12)
     x0, y0 = w @ X, w @ Y
     spread = Y - y0
@@ -324,12 +329,7 @@ def em_match(X: np.ndarray, Y: np.ndarray, w: np.ndarray, start: ProcrustesResul
     half_d_log_c = 0.5 * D * np.log(c)
     start_fit = _Fit(start.A.ravel().tolist(), start.b.tolist(), float(start.scale), [0.0] * (D * D))
     kappa = max(start.residual / D, floor)
-    if kernel not in ("auto", "python", "c"):
-        raise ParameterError(f"em_match: kernel must be 'auto', 'python' or 'c', got {kernel!r}")
-    compiled = kernel == "c" or (kernel == "auto" and em_kernel is not None and axis is not None and D == 3)
     if compiled:
-        if em_kernel is None or axis is None or D != 3:
-            raise ParameterError("em_match: kernel='c' needs tpinfer.em_kernel built and a planar axis with D = 3")
         r, history = np.empty(T), np.empty(max_iter + 1)
         it, converged, A, b, scale, M, pi, kappa, residual, n = em_kernel.planar(
             np.ascontiguousarray(X, dtype=float), np.ascontiguousarray(Y, dtype=float), c, half_d_log_c,
