@@ -31,6 +31,7 @@ from tpinfer.errors import (
 )
 from tpinfer.frames import Frame
 from tpinfer.metrics import event_step, jerk, rmse, task_point_error
+from tpinfer.params import Params, clone
 from tpinfer.phase import estimate_phase
 from tpinfer.procrustes import ProcrustesResult, procrustes
 from tpinfer.promp import InteractionProMP
@@ -78,5 +79,7 @@ __all__ = [
     "DMP",
     "DMPInteractionPrimitive",
     "estimate_phase",
+    "Params",
+    "clone",
     "__version__",
 ]

@@ -10,9 +10,10 @@ from tpinfer._validate import fraction, observation, positive_number
 from tpinfer.demonstration import Demonstration, Prediction, as_demo_list, check_demonstrations, gripper_schedule
 from tpinfer.errors import NotFittedError
 from tpinfer.frames import Frame
+from tpinfer.params import Params
 
 
-class MeanTrajectory:
+class MeanTrajectory(Params):
     """The training mean of the robot's movement, whatever the human does (no inference).
 
     Args:

@@ -77,6 +77,7 @@ from tpinfer.demonstration import (
 )
 from tpinfer.errors import NotFittedError, ParameterError, ShapeError
 from tpinfer.gaussians import condition_gaussian
+from tpinfer.params import Params
 from tpinfer.phase import partial_observation, prefix_steps
 
 #: Fewest samples a DMP can be fitted to: eq 2.17 takes second-order finite differences.
@@ -154,7 +155,7 @@ def _forcing_rows(ax: float, wf: float, B: int, t: np.ndarray) -> np.ndarray:
     return psi / psi.sum(axis=1, keepdims=True) * x[:, None]
 
 
-class _DMPSettings:
+class _DMPSettings(Params):
     """The parameters of the per-dimension DMP, shared by :class:`DMP` and :class:`DMPInteractionPrimitive`."""
 
     def __init__(self, n_basis, alpha_y, beta_y, alpha_x, width_factor, ridge, substeps) -> None:
@@ -208,6 +209,10 @@ class DMP(_DMPSettings):
         self._wf = positive_number(self.width_factor, "width_factor", who)
         self._ridge = positive_number(self.ridge, "ridge", who, allow_zero=True)
         self._lstsq_cache: dict[int, np.ndarray] = {}  # T -> (B, T) least-squares operator
+
+    def _parameters_changed(self) -> None:
+        """``set_params`` checks the new values and refreshes the gains and the cache."""
+        self._check_params()
 
     # -------------------------------------------------------------- helpers
     def forcing_basis(self, t: np.ndarray) -> np.ndarray:
@@ -362,6 +367,10 @@ class DMPInteractionPrimitive(_DMPSettings):
             return DMP(*self._dmp_settings())
         except ParameterError as exc:
             raise ParameterError(str(exc).replace("DMP:", f"{who}:", 1)) from None
+
+    def _parameters_changed(self) -> None:
+        """``set_params`` checks the new values as the constructor does."""
+        self._make_dmp()
 
     def fit(self, demos: Sequence[Demonstration]) -> DMPInteractionPrimitive:
         """Fit the joint Gaussian over human and robot DMP parameters; returns self."""

@@ -72,6 +72,7 @@ from tpinfer.errors import (
     ParameterError,
     ShapeError,
 )
+from tpinfer.params import Params
 from tpinfer.phase import dtw_prefix_costs, dtw_prefix_costs_with_velocity
 from tpinfer.weight_posterior import ExplicitPosterior, FactoredPosterior
 
@@ -165,7 +166,7 @@ def condition_weights(
     return post_mean, post_cov
 
 
-class InteractionProMP:
+class InteractionProMP(Params):
     """Interaction ProMP with an optional mixture of K components (Maeda 2014, Ewerton 2015).
 
     Args:
@@ -235,6 +236,10 @@ class InteractionProMP:
         for name in ("n_components", "n_pca"):
             integer(getattr(self, name), name, who, low=1)
         as_generator(self.random_state)  # validates
+
+    def _parameters_changed(self) -> None:
+        """``set_params`` checks the new values as the constructor does."""
+        self._check_params()
 
     def basis(self, phase: np.ndarray) -> np.ndarray:
         """The model's basis matrix Φ (len(phase), B) at the given phases in [0, 1]."""

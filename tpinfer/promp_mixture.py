@@ -31,6 +31,7 @@ import numpy as np
 from tpinfer._validate import integer
 from tpinfer.demonstration import Demonstration, Prediction, as_demo_list, check_demonstrations
 from tpinfer.errors import NotFittedError, TPInferError
+from tpinfer.params import Params
 from tpinfer.promp import InteractionProMP, as_generator
 
 
@@ -50,7 +51,7 @@ def one_standard_error_choice(scores: np.ndarray) -> int:
     return int(np.flatnonzero(means <= means[best] + se)[0])
 
 
-class MixtureInteractionProMP:
+class MixtureInteractionProMP(Params):
     """Mixture of interaction ProMPs (Ewerton 2015) with K chosen by leave-one-out on the training set.
 
     Args:
@@ -76,7 +77,11 @@ class MixtureInteractionProMP:
         self.obs_noise = obs_noise
         self.cov_reg = cov_reg
         self.n_pca = n_pca
-        integer(max_components, "max_components", "MixtureInteractionProMP", low=1)
+        self._parameters_changed()
+
+    def _parameters_changed(self) -> None:
+        """Check the settings (at construction and in ``set_params``)."""
+        integer(self.max_components, "max_components", "MixtureInteractionProMP", low=1)
         self._promp(1, 0)  # validates the ProMP settings
 
     def _promp(self, k: int, seed: int) -> InteractionProMP:

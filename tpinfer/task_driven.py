@@ -18,6 +18,7 @@ from tpinfer._validate import as_float_array, require_finite
 from tpinfer.errors import InsufficientDataError, NotFittedError, ParameterError, ShapeError, UnknownFrameError
 from tpinfer.frames import Frame
 from tpinfer.gaussians import gaussian_logpdf, regularize_covariance
+from tpinfer.params import Params
 
 #: Thesis value of λ in eq 3.1, in [m²] for positions in metres: a floor of
 #: sqrt(1e-3) ≈ 3.2 cm on the standard deviation of every direction.
@@ -50,7 +51,7 @@ def local_points(frame_names: Sequence[str], X: np.ndarray, frames: Sequence[Map
     return local
 
 
-class TaskDrivenModel:
+class TaskDrivenModel(Params):
     """Per-frame, per-step Gaussians of demonstrations seen from local frames (§3.2).
 
     Args:
@@ -84,14 +85,18 @@ class TaskDrivenModel:
 
     def __init__(self, frame_names: Sequence[str], *, reg: float = THESIS_REG, n_keep: int | None = None,
                  reg_weights: float | None = None) -> None:
-        if isinstance(frame_names, str) or not isinstance(frame_names, Sequence | set | frozenset):
-            raise ParameterError(
-                f"TaskDrivenModel: frame_names must be a sequence of frame names, got {frame_names!r}"
-            )
-        self.frame_names = tuple(frame_names)
+        self.frame_names = frame_names
         self.reg = reg
         self.n_keep = n_keep
         self.reg_weights = reg_weights
+        self._parameters_changed()
+
+    def _parameters_changed(self) -> None:
+        """``frame_names`` checked and stored as a tuple (at construction and in ``set_params``)."""
+        names = self.frame_names
+        if isinstance(names, str) or not isinstance(names, Sequence | set | frozenset):
+            raise ParameterError(f"TaskDrivenModel: frame_names must be a sequence of frame names, got {names!r}")
+        self.frame_names = tuple(names)
 
     def _check_params(self, dim: int) -> None:
         if not self.frame_names or len(set(self.frame_names)) != len(self.frame_names) \

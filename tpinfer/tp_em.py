@@ -76,7 +76,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -408,11 +408,15 @@ def _e_step(csq: np.ndarray, half_d_log_c: np.ndarray, kappa: float, pi: float, 
 class TPInferenceEM(TPInference):
     """TP-inference with DTW time alignment and EM re-weighting of the frame match (module docstring).
 
-    Takes every :class:`tpinfer.TPInference` argument (``scaling`` / ``reflection``
-    ``"auto"`` included: the leave-one-out of the evidence rule then runs this
-    estimator, EM and alignment included), and:
+    Takes every :class:`tpinfer.TPInference` argument, the first three positionally and the rest by
+    keyword, with the same defaults (``scaling`` / ``reflection`` ``"auto"`` included: the
+    leave-one-out of the evidence rule then runs this estimator, EM and alignment included), and:
 
     Args:
+        human_frames, robot_frames, reg, n_keep, scaling, reflection, planar_axis, gripper_threshold,
+            reg_weights, reg_product, loo_known, frame_fit, held_yaw, reg_score, unseen_relations: as
+            :class:`tpinfer.TPInference` (``reg`` and the other λ in the data's units squared, [m²];
+            ``frame_fit="likelihood"`` and ``"auto"`` run after the same alignment).
         align: ``"dtw"`` (default) or None (match step t to step t, as the thesis).
         align_window: the DTW band half-width as a fraction of T (0 < w <= 1).
         em_max_iter: the most EM iterations per frame (0: the thesis' single match).
@@ -424,11 +428,34 @@ class TPInferenceEM(TPInference):
     (iterations, converged, the log-likelihood per iteration, π, κ).
     """
 
-    def __init__(self, human_frames: Sequence[str] = ("human", "object"),
-                 robot_frames: Sequence[str] = ("robot", "object"), reg: float | str = THESIS_REG, *,
-                 align: str | None = "dtw", align_window: float = 0.1, em_max_iter: int = 20,
-                 em_tol_m: float = 5e-4, em_tol_rad: float = 1e-3, **kwargs) -> None:
-        super().__init__(human_frames, robot_frames, reg, **kwargs)
+    def __init__(
+        self,
+        human_frames: Sequence[str] = ("human", "object"),
+        robot_frames: Sequence[str] = ("robot", "object"),
+        reg: float | str = THESIS_REG,
+        *,
+        n_keep: int | None = None,
+        scaling: bool | str = False,
+        reflection: bool | str = False,
+        planar_axis: str | int | None = None,
+        gripper_threshold: float = 0.5,
+        reg_weights: float | str | None = None,
+        reg_product: float | str | None = None,
+        loo_known: Sequence[str] = ("human", "robot"),
+        frame_fit: str = "match",
+        held_yaw: Mapping[str, str] | None = None,
+        reg_score: str = "movement",
+        unseen_relations: str = "product",
+        align: str | None = "dtw",
+        align_window: float = 0.1,
+        em_max_iter: int = 20,
+        em_tol_m: float = 5e-4,
+        em_tol_rad: float = 1e-3,
+    ) -> None:
+        super().__init__(human_frames, robot_frames, reg, n_keep=n_keep, scaling=scaling, reflection=reflection,
+                         planar_axis=planar_axis, gripper_threshold=gripper_threshold, reg_weights=reg_weights,
+                         reg_product=reg_product, loo_known=loo_known, frame_fit=frame_fit, held_yaw=held_yaw,
+                         reg_score=reg_score, unseen_relations=unseen_relations)
         self.align = align
         self.align_window = align_window
         self.em_max_iter = em_max_iter

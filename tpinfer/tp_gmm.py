@@ -75,6 +75,7 @@ from tpinfer.errors import (
     UnknownFrameError,
 )
 from tpinfer.frames import Frame
+from tpinfer.params import Params
 from tpinfer.phase import partial_observation, prefix_steps
 from tpinfer.procrustes import planar_axis_index, procrustes_normalized
 from tpinfer.promp import as_generator
@@ -373,7 +374,7 @@ def _frame_names(value, attr: str) -> tuple[str, ...]:
     return tuple(value)
 
 
-class TPGMM:
+class TPGMM(Params):
     """Task-parameterized GMM with GMR retrieval (Calinon 2016) and Procrustes frame inference (thesis §3.3).
 
     A TP-GMM is learned over the phase and the local positions of the human in

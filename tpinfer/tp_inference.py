@@ -35,6 +35,7 @@ from tpinfer.errors import (
 from tpinfer.frame_relations import frame_relations
 from tpinfer.frames import Frame
 from tpinfer.held_yaw import check_held_yaw, hold, mean_offsets
+from tpinfer.params import Params
 from tpinfer.phase import estimate_phase_with, partial_observation, prefix_steps
 from tpinfer.procrustes import ProcrustesResult, frame_quality, planar_axis_index, similarity_fit
 from tpinfer.reconcile import reconciled_frames, relation_authorities, retrieve_per_step
@@ -185,7 +186,7 @@ def _similarity_issue(frame: Frame, *, scaling: bool, reflection: bool) -> str |
     return None
 
 
-class TPInference:
+class TPInference(Params):
     """Task-parameter inference and movement retrieval (thesis ch. 3).
 
     Two task-driven models (:class:`TaskDrivenModel`, §3.2) are learned: one of
@@ -236,6 +237,8 @@ class TPInference:
             ``planar_axis`` only as ``"auto"`` (a mirror through a plane holding the axis).
             ``"auto"``: chosen in :meth:`fit` like ``scaling``.
         planar_axis: "x"/"y"/"z" (D = 3): inferred rotations about that axis only.
+        gripper_threshold: the gripper schedule is the training mean of the
+            gripper command per step, thresholded at this value (0 open, 1 closed).
         frame_fit: how a whole movement's unknown frames are inferred. ``"match"``
             (default, the thesis §3.3): each frame's eq 3.2 weighted local means matched to
             the movement by weighted Procrustes. ``"likelihood"``: the frames that make the
@@ -291,8 +294,6 @@ class TPInference:
     frames with the ``loo_known`` frames given, retrieve, robot RMSE), and the simplest
     candidate within one standard error of the best wins (:func:`one_se_choice`), so a
     scale or a mirror is only used where the data ask for it.
-        gripper_threshold: the gripper schedule is the training mean of the
-            gripper command per step, thresholded at this value (0 open, 1 closed).
 
     Fitted attributes: ``human_model_``, ``robot_model_`` (:class:`TaskDrivenModel`),
     ``gripper_`` (T,), ``steps_``, ``dim_``; ``reg_weights_`` and ``reg_product_``
@@ -336,10 +337,10 @@ class TPInference:
         self,
         human_frames: Sequence[str] = ("human", "object"),
         robot_frames: Sequence[str] = ("robot", "object"),
-        reg: float = THESIS_REG,
+        reg: float | str = THESIS_REG,
         n_keep: int | None = None,
-        scaling: bool = False,
-        reflection: bool = False,
+        scaling: bool | str = False,
+        reflection: bool | str = False,
         planar_axis: str | int | None = None,
         gripper_threshold: float = 0.5,
         reg_weights: float | str | None = None,
