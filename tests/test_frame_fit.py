@@ -5,7 +5,7 @@ import pytest
 from test_tp_em import demo, known
 from test_tp_partial import fitted
 
-from tpinfer import Frame, InsufficientDataError, ParameterError, TPInference, TPInferenceEM, retrieve
+from tpinfer import Frame, ParameterError, TPInference, TPInferenceEM, retrieve
 
 
 @pytest.mark.parametrize("cls", [TPInference, TPInferenceEM])
@@ -88,10 +88,10 @@ def test_tp_ml_on_tower_infers_the_pair_frame_itself():
     assert np.median(cup_frames_err) > 0.03
 
 
-def test_auto_needs_three_demonstrations():
+def test_auto_fits_from_two_demonstrations():
     rng = np.random.default_rng(0)
-    with pytest.raises(InsufficientDataError, match="frame_fit='auto'"):
-        TPInference(planar_axis="z", frame_fit="auto").fit([demo(rng) for _ in range(2)])
+    m = TPInference(planar_axis="z", frame_fit="auto").fit([demo(rng) for _ in range(2)])
+    assert m.frame_fit_choice_.scores.shape == (2, 2)  # two estimators, two folds of one demonstration
 
 
 def _auto_on(task_name: str, position: int, k: int = 1):

@@ -130,9 +130,11 @@ def test_weights_and_product_lambda_are_used_where_they_say(metric3):
     assert split.reg_ is None and split.reg_product_ == 1e-3 and split.reg_weights_ == 1e-5
 
 
-def test_auto_needs_three_demonstrations_and_rejects_bad_values(metric3):
-    with pytest.raises(InsufficientDataError, match="at least 3"):
-        TPInference(reg="auto").fit(metric3[:2])
+def test_auto_fits_from_two_demonstrations_and_rejects_bad_values(metric3):
+    two = TPInference(reg="auto").fit(metric3[:2])  # two folds of one demonstration: every λ ties, the smallest wins
+    assert two.reg_ == two.reg_choice_.weights_grid[0]
+    with pytest.raises(InsufficientDataError, match="at least 2"):
+        TPInference(reg="auto").fit(metric3[:1])
     for bad in ({"reg": "best"}, {"reg": 0.0}, {"reg_weights": -1.0}, {"reg_product": float("nan")},
                 {"loo_known": "human"}):
         with pytest.raises(ParameterError):

@@ -100,7 +100,9 @@ def test_two_dimensional_data():
 def test_bad_input():
     X, frames = data(7)
     with pytest.raises(InsufficientDataError):
-        TaskDrivenModel(("a",)).fit(X[:1], frames[:1])
+        TaskDrivenModel(("a",)).fit(X[:0], frames[:0])
+    one = TaskDrivenModel(("a",), reg=1e-3).fit(X[:1], frames[:1])  # a leave-one-out fold of two: λ I (eq 3.1)
+    np.testing.assert_array_equal(one.covs_, np.broadcast_to(1e-3 * np.eye(3), one.covs_.shape))
     with pytest.raises(ShapeError):
         TaskDrivenModel(("a",)).fit(X[0], frames)
     with pytest.raises(ShapeError):

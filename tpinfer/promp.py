@@ -67,6 +67,7 @@ from tpinfer.basis import check_basis_params, gaussian_basis, step_covariance, s
 from tpinfer.demonstration import Demonstration, Prediction, as_demo_list, check_demonstrations, gripper_schedule
 from tpinfer.errors import (
     DegenerateInputError,
+    InsufficientDataError,
     NonFiniteError,
     NotFittedError,
     ParameterError,
@@ -251,7 +252,11 @@ class InteractionProMP(Params):
         self._check_params()
         K = int(self.n_components)
         demos = as_demo_list(demos)
-        T, D = check_demonstrations(demos, min_count=max(2, K))
+        T, D = check_demonstrations(demos, min_count=2)
+        if len(demos) < K:  # a mixture component needs a demonstration of its own
+            raise InsufficientDataError(f"InteractionProMP: n_components = {K} needs at least {K} training "
+                                        f"demonstrations (one per component), got {len(demos)}; give "
+                                        f"n_components={len(demos)} or fewer")
         B = int(self.n_basis)
         check_basis_fits(B, T, "InteractionProMP", " (10-20 for 200 steps)")
         phi = self.basis(np.linspace(0.0, 1.0, T))

@@ -20,7 +20,10 @@ data. :func:`choose_reg` picks λ inside ``fit`` from the training set only:
   demonstration, as the protocol gives the seats), the robot's movement is
   retrieved by eq 3.3-3.6, and scored by its RMSE against the held-out robot
   movement. The score of a candidate is the mean RMSE over the N folds; the
-  lowest wins (the smaller λ on a tie).
+  lowest wins (the smaller λ on a tie). With N = 2 a fold's models hold one
+  demonstration, whose covariances are ``λ I`` (eq 3.1 of a zero raw
+  covariance): the rule is defined from two demonstrations on, but every λ
+  then scores the same (:data:`TWO_DEMO_TIE`), so it gives the smallest.
 
 λ enters two places: the covariances behind the eq 3.2 weights (which points
 the frame inference matches) and the covariances fused by the product of
@@ -51,6 +54,23 @@ from tpinfer.task_driven import local_points
 
 #: Candidate factors c of λ = c · s² (1e-4 ... 1, half a decade apart).
 REG_GRID: tuple[float, ...] = tuple(float(c) for c in np.logspace(-4.0, 0.0, 9))
+#: Relative tolerance within which leave-one-out scores of two training demonstrations count as tied. Each fold
+#: then fits one demonstration, whose covariances are all ``λ I`` (eq 3.1 of a zero raw covariance): the eq 3.2
+#: weights are uniform and the product of Gaussians an equal-weight average whatever λ, so under the match every
+#: λ scores the same number up to rounding (about 1e-16 relative), and rounding must not pick λ. With three or
+#: more demonstrations scores are compared exactly (tolerance 0).
+TWO_DEMO_TIE = 1e-9
+
+
+def lowest_index(values: np.ndarray, rel_tol: float = 0.0) -> int:
+    """Flat index of the first finite value within ``rel_tol · |lowest|`` of the lowest finite value
+    (NaN and inf skipped; 0 if none is finite). With ``rel_tol = 0`` it is ``nanargmin``'s first minimum."""
+    flat = np.asarray(values, dtype=np.float64).ravel()
+    finite = np.isfinite(flat)
+    if not np.any(finite):
+        return 0
+    low = float(np.min(flat[finite]))
+    return int(np.flatnonzero(finite & (flat <= low + rel_tol * abs(low)))[0])
 
 
 @dataclass(frozen=True)
@@ -107,7 +127,7 @@ def _eig(local: np.ndarray, n_keep: int | None) -> _Eig:
     N, D = local.shape[1], local.shape[3]
     means = local.mean(axis=1)
     diff = local - means[:, None]
-    raw = np.einsum("fntd,fnte->ftde", diff, diff) / (N - 1)
+    raw = np.einsum("fntd,fnte->ftde", diff, diff) / max(N - 1, 1)  # one demonstration: zero (eq 3.1: λI)
     evals, evecs = np.linalg.eigh(0.5 * (raw + np.swapaxes(raw, -1, -2)))
     evals = np.clip(evals, 0.0, None)
     if n_keep is not None and n_keep < D:
@@ -186,7 +206,8 @@ def choose_reg(demos: Sequence[Demonstration], human_frames: Sequence[str], robo
     """λ of eq 3.1 by leave-one-out on the training demonstrations (module docstring).
 
     Args:
-        demos: the N >= 3 training demonstrations (validated by the caller).
+        demos: the N >= 2 training demonstrations (validated by the caller); with N = 2 each fold
+            fits on the one other demonstration (its covariances ``λ I``, eq 3.1).
         human_frames, robot_frames: the frames of the human and robot models.
         weights: a fixed λ of the eq 3.2 weights, or None to search it.
         product: a fixed λ of the product of Gaussians (eq 3.5-3.6), or None to search it.
@@ -201,8 +222,8 @@ def choose_reg(demos: Sequence[Demonstration], human_frames: Sequence[str], robo
         :class:`RegChoice`.
     """
     N = len(demos)
-    if N < 3:
-        raise InsufficientDataError(f"choosing λ by leave-one-out needs at least 3 training demonstrations, got {N}; "
+    if N < 2:
+        raise InsufficientDataError(f"choosing λ by leave-one-out needs at least 2 training demonstrations, got {N}; "
                                     "give reg a number")
     names = (tuple(human_frames), tuple(robot_frames))
     frames = [d.frames for d in demos]
@@ -220,8 +241,8 @@ def choose_reg(demos: Sequence[Demonstration], human_frames: Sequence[str], robo
     if not np.any(np.isfinite(scores)):
         raise DegenerateInputError("choosing λ: the frame inference failed on every leave-one-out fold; "
                                    "give reg a number")
-    i, j = np.unravel_index(int(np.nanargmin(np.where(np.isinf(scores), np.nan, scores))), scores.shape)
+    i, j = np.unravel_index(lowest_index(scores, TWO_DEMO_TIE if N == 2 else 0.0), scores.shape)
     return RegChoice(grids[0][i], grids[1][j], scale, grids[0], grids[1], scores)
 
 
-__all__ = ["REG_GRID", "ProcrustesOptions", "RegChoice", "choose_reg", "local_scale"]
+__all__ = ["REG_GRID", "TWO_DEMO_TIE", "ProcrustesOptions", "RegChoice", "choose_reg", "local_scale", "lowest_index"]

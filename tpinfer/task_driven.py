@@ -72,7 +72,9 @@ class TaskDrivenModel(Params):
         frame_names_: tuple of the F frame names, in model order.
         local_: (F, N, T, D) the demonstrations in every local frame.
         means_: (F, T, D) per-step mean of the local points, in [m].
-        covs_: (F, T, D, D) per-step covariance (unbiased, N-1), regularised by eq 3.1 with ``reg``, [m²].
+        covs_: (F, T, D, D) per-step covariance (unbiased, N-1), regularised by eq 3.1 with ``reg``, [m²];
+            with one demonstration (N = 1, a leave-one-out fold of two) the raw covariance is zero and
+            ``covs_`` is ``λ I``.
         reg_weights_: the λ [m²] of the covariances behind ``weights_`` (``reg`` unless ``reg_weights``).
         precisions_: (F, T, D, D) inverses of ``covs_``.
         log_weights_: (F, N, T) log of the eq 3.2 weights.
@@ -133,8 +135,8 @@ class TaskDrivenModel(Params):
         require_finite(X, "TaskDrivenModel.fit: trajectories")
         N, T, D = X.shape
         self._check_params(D)
-        if N < 2:
-            raise InsufficientDataError(f"TaskDrivenModel.fit: need at least 2 demonstrations, got {N}")
+        if N < 1:
+            raise InsufficientDataError("TaskDrivenModel.fit: need at least 1 demonstration, got 0")
         if not isinstance(frames, Sequence) or len(frames) != N \
                 or not all(isinstance(f, Mapping) for f in frames):
             raise ShapeError(
@@ -143,7 +145,7 @@ class TaskDrivenModel(Params):
         local = local_points(self.frame_names, X, frames)
         means = local.mean(axis=1)  # (F, T, D)
         diff = local - means[:, None]
-        raw = np.einsum("fntd,fnte->ftde", diff, diff) / (N - 1)
+        raw = np.einsum("fntd,fnte->ftde", diff, diff) / max(N - 1, 1)  # N = 1: zero, eq 3.1 gives λI
         covs = regularize_covariance(raw, n_keep=self.n_keep, reg=float(self.reg))
         precisions = np.linalg.inv(covs)
         precisions = 0.5 * (precisions + np.swapaxes(precisions, -1, -2))

@@ -22,7 +22,6 @@ from tpinfer.demonstration import (
 )
 from tpinfer.errors import (
     DegenerateInputError,
-    InsufficientDataError,
     NonFiniteError,
     NotARotationError,
     NotFittedError,
@@ -39,7 +38,15 @@ from tpinfer.params import Params
 from tpinfer.phase import estimate_phase_with, partial_observation, prefix_steps
 from tpinfer.procrustes import ProcrustesResult, frame_quality, planar_axis_index, similarity_fit
 from tpinfer.reconcile import reconciled_frames, relation_authorities, retrieve_per_step
-from tpinfer.reg_rule import REG_GRID, ProcrustesOptions, RegChoice, choose_reg, local_scale
+from tpinfer.reg_rule import (
+    REG_GRID,
+    TWO_DEMO_TIE,
+    ProcrustesOptions,
+    RegChoice,
+    choose_reg,
+    local_scale,
+    lowest_index,
+)
 from tpinfer.retrieval import retrieve_arrays
 from tpinfer.task_driven import THESIS_REG, TaskDrivenModel, local_points
 from tpinfer.tp_partial import PartialTrace, Prior, infer_partial_frames, mean_frame
@@ -274,7 +281,8 @@ class TPInference(Params):
             the frames more, and the score does not see that cost. Here the λ it picks also gives
             the smallest such error (Tower, dev seeds 0-1: 0.02 mm against 1.4 mm at the movement
             rule's λ; ``scripts/frame_error_budget.py``), but that is a measurement on these tasks,
-            not a property of the score. Ties (no inferred frame) go to the smallest λ. Needs
+            not a property of the score. Ties (no inferred frame; the match from two training
+            demonstrations, :data:`tpinfer.reg_rule.TWO_DEMO_TIE`) go to the smallest λ. Needs
             ``reg="auto"`` (and
             ``reg_weights`` / ``reg_product`` None); ``reg_choice_`` then holds this search
             (scores: the mean frame score of the chosen estimator) and ``reg_frame_scores_`` the
@@ -294,6 +302,12 @@ class TPInference(Params):
     frames with the ``loo_known`` frames given, retrieve, robot RMSE), and the simplest
     candidate within one standard error of the best wins (:func:`one_se_choice`), so a
     scale or a mirror is only used where the data ask for it.
+
+    **Two training demonstrations.** Every ``"auto"`` choice (λ, the Procrustes setting, the
+    frame estimator) works from two demonstrations: each leave-one-out fold then fits one,
+    whose covariances are ``λ I`` (eq 3.1 of a zero raw covariance, :class:`TaskDrivenModel`).
+    Under the match such a fold's prediction does not depend on λ (uniform eq 3.2 weights, an
+    equal-weight product), so the movement-scored λ is the grid's smallest.
 
     Fitted attributes: ``human_model_``, ``robot_model_`` (:class:`TaskDrivenModel`),
     ``gripper_`` (T,), ``steps_``, ``dim_``; ``reg_weights_`` and ``reg_product_``
@@ -461,13 +475,6 @@ class TPInference(Params):
         auto = (self.scaling == AUTO, self.reflection == AUTO)
         scaling = not auto[0] and bool(self.scaling)
         reflection = not auto[1] and bool(self.reflection)
-        if any(auto) and len(demos) < 3:
-            raise InsufficientDataError(f"TPInference: scaling/reflection='auto' needs at least 3 training "
-                                        f"demonstrations (leave-one-out), got {len(demos)}; give True or False")
-        if self.frame_fit == AUTO and len(demos) < 3:
-            raise InsufficientDataError(f"TPInference: frame_fit='auto' needs at least 3 training "
-                                        f"demonstrations (leave-one-out), got {len(demos)}; give 'match' or "
-                                        f"'likelihood'")
         self.axis_ = axis
         self.held_yaw_ = {}  # the movement-scored choices run without it, the frame score per fold; a refit
         #                      must not inherit the last fit's
@@ -542,7 +549,8 @@ class TPInference(Params):
         """Each estimator's best λ (lowest mean score; inf if a fold failed), then the estimator at its own λ by
         the one-standard-error rule: (index, best λ index per estimator, the choice)."""
         means = np.where(np.all(np.isfinite(scores), axis=2), scores.mean(axis=2), np.inf)
-        best = np.argmin(means, axis=1)
+        tie = TWO_DEMO_TIE if scores.shape[2] == 2 else 0.0  # two folds of one demonstration: the match ties
+        best = np.array([lowest_index(row, tie) for row in means], dtype=np.intp)
         at_best = scores[np.arange(len(cands)), best]
         i, mean, se = one_se_choice(at_best)
         return i, best, FrameFitChoice(cands[i], tuple(cands), at_best, mean, se)
@@ -552,9 +560,6 @@ class TPInference(Params):
 
         Sets ``frame_fit_``, ``frame_fit_choice_`` (with ``"auto"``) and ``reg_frame_scores_``.
         """
-        if len(demos) < 3:
-            raise InsufficientDataError(f"TPInference: reg_score='frames' needs at least 3 training demonstrations "
-                                        f"(leave-one-out), got {len(demos)}")
         frames = [d.frames for d in demos]
         scale = local_scale(local_points(tuple(self.human_frames), np.stack([d.human for d in demos]), frames),
                             local_points(tuple(self.robot_frames), np.stack([d.robot for d in demos]), frames))
