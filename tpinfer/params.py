@@ -28,10 +28,11 @@ def _init_parameters(cls: type) -> tuple[inspect.Parameter, ...]:
     if init is object.__init__:
         return ()
     params = tuple(inspect.signature(init).parameters.values())[1:]
-    hidden = [p.name for p in params if p.kind in _VARIADIC]
+    hidden = [("*" if p.kind is inspect.Parameter.VAR_POSITIONAL else "**") + p.name
+              for p in params if p.kind in _VARIADIC]
     if hidden:
         raise ParameterError(f"{cls.__name__}: an estimator's __init__ must name every parameter (the "
-                             f"scikit-learn contract); replace *{', *'.join(hidden)} by explicit keyword arguments")
+                             f"scikit-learn contract); replace {', '.join(hidden)} by explicit keyword arguments")
     return params
 
 
