@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 from typing import Any, NoReturn
 
-from scenarios.isolation import DEFAULT_TIMEOUT_S, Interrupted, describe_base_exception, signals_interrupt
+from scenarios.sweep.isolation import DEFAULT_TIMEOUT_S, Interrupted, describe_base_exception, signals_interrupt
 from tpinfer import TPInferError, __version__
 
 PROG = "tpinfer-sim"
@@ -165,14 +165,14 @@ def _check_video(path: str | None) -> str | None:
 
 # ---------------------------------------------------------------- commands
 def _cmd_run(args: argparse.Namespace) -> int:
-    from scenarios import protocol
+    from scenarios.episode import protocol as protocol
     from scenarios.methods import check_method
 
     task = protocol.resolve_task(args.task, args.setups)
     protocol.check_episode(task, args.position, args.demo, args.protocol, args.data)
     check_method(args.method)
     from scenarios import sweep
-    from scenarios.record import EpisodeRecord
+    from scenarios.episode.record import EpisodeRecord
 
     observe = protocol.check_observe(args.observe, args.replan_hz)
     spec = sweep.EpisodeSpec(task.name, args.position, args.demo, args.protocol, args.method, args.seed,
@@ -192,7 +192,7 @@ def load_trajectory(path: str) -> tuple[Any, Any]:
     p = Path(path)
     if not p.is_file():
         raise DataFileError(f"--trajectory {path!r}: no such file; give an .npz with robot (T, 3) and gripper (T,)")
-    from scenarios.dataset import read_npz
+    from scenarios.data.npz import read_npz
 
     data = read_npz(p, f"--trajectory {path!r}", hint="write robot (T, 3) and gripper (T,) with numpy.savez")
     missing = {"robot", "gripper"} - set(data)
@@ -214,7 +214,7 @@ def load_trajectory(path: str) -> tuple[Any, Any]:
 
 
 def _cmd_execute(args: argparse.Namespace) -> int:
-    from scenarios import protocol
+    from scenarios.episode import protocol as protocol
 
     task = protocol.resolve_task(args.task)
     protocol.check_episode(task, args.position, args.demo, "test1")
@@ -236,7 +236,8 @@ def _out_npz(path: str) -> Path:
 
 
 def _cmd_demos(args: argparse.Namespace) -> int:
-    from scenarios import dataset, protocol
+    from scenarios.data import npz as dataset
+    from scenarios.episode import protocol as protocol
 
     task = protocol.resolve_task(args.task)
     out = _out_npz(args.out)
@@ -252,8 +253,9 @@ def _cmd_demos(args: argparse.Namespace) -> int:
 
 def _cmd_import(args: argparse.Namespace) -> int:
     """``tpinfer-sim import TASK FILE... --mapping MAP --out DATA.npz`` (docs/recordings.md)."""
-    from scenarios import dataset, protocol
-    from scenarios.recordings import import_recordings, load_mapping
+    from scenarios.data import npz as dataset
+    from scenarios.data.recordings import import_recordings, load_mapping
+    from scenarios.episode import protocol as protocol
 
     task = protocol.resolve_task(args.task)
     out = _out_npz(args.out)
@@ -270,7 +272,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     from scenarios.tasks.base import task_names
 
     if args.data is not None:
-        from scenarios.datasource import tasks_in
+        from scenarios.data.source import tasks_in
 
         tasks = args.tasks or tasks_in(args.data)
     else:
@@ -338,7 +340,8 @@ def _print_summary(summary: dict[str, Any], n: int, wall: float, out: Path, path
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from scenarios import datasource, validate
+    from scenarios.data import source as datasource
+    from scenarios.sweep import validate as validate
 
     tasks = datasource.tasks_in(args.data)
     jobs = validate.jobs_for(tasks, data=args.data, shift_radii=args.shift_radii)
@@ -370,7 +373,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise UsageError("view needs a display (DISPLAY or WAYLAND_DISPLAY is not set); "
                          "on a headless machine use `tpinfer-sim run TASK --video FILE.mp4` instead")
-    from scenarios import protocol
+    from scenarios.episode import protocol as protocol
     from scenarios.methods import check_method
 
     task = protocol.resolve_task(args.task)
@@ -391,7 +394,7 @@ def view_episode(task: Any, position: int, demo: int, method: str, protocol_name
     """
     import mujoco.viewer
 
-    from scenarios import protocol
+    from scenarios.episode import protocol as protocol
 
     if not speed > 0:
         raise UsageError(f"--speed must be positive, got {speed}")

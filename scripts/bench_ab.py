@@ -28,6 +28,7 @@ def load(root: str):
     sys.path.insert(0, root)
     try:
         import scenarios.bench_methods as bm
+
         import tpinfer
     finally:
         sys.path.pop(0)

@@ -19,9 +19,9 @@ import argparse
 
 import numpy as np
 
-from scenarios import protocol as P
+from scenarios.episode import protocol as P
+from scenarios.episode.online import human_prefix
 from scenarios.methods import PARTIAL_RATE_HZ, make_method
-from scenarios.online import human_prefix
 from scenarios.tasks import get_task
 from tpinfer import metrics
 

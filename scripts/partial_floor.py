@@ -21,7 +21,7 @@ import timeit
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from scenarios.bench_methods import frame_demos
+from scenarios.bench.methods import frame_demos
 from tpinfer import TPInference
 
 

@@ -30,7 +30,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from scenarios.bench import median_ms
-from scenarios.bench_methods import synthetic_demos
+from scenarios.bench.methods import synthetic_demos
 from tpinfer import InteractionProMP
 
 

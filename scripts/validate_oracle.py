@@ -41,7 +41,7 @@ def _int_list(text: str) -> list[int]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from scenarios import validate
+    from scenarios.sweep import validate as validate
     from scenarios.tasks import task_names
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])

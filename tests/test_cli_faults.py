@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from test_isolation import _alive
 
-from scenarios import isolation
 from scenarios.cli import main
+from scenarios.sweep import isolation as isolation
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURE = "tests/fixtures/faulty_methods.py"

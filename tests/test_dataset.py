@@ -7,7 +7,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from scenarios.dataset import REQUIRED_KEYS, generate_task_demos, load_demos, save_demos
+from scenarios.data.npz import REQUIRED_KEYS, generate_task_demos, load_demos, save_demos
 from scenarios.tasks import get_task
 from tpinfer import DataFileError, Demonstration, Frame
 
@@ -127,7 +127,7 @@ def test_a_zip_with_a_bad_member_is_corrupt(tmp_path, tower_demos):
 
 
 def test_generate_task_demos_is_the_evaluation_s_set():
-    from scenarios import protocol
+    from scenarios.episode import protocol as protocol
 
     demos = generate_task_demos("drink", [2, 3], seed=4)
     ref = protocol.demonstrations("drink", 3, 4)

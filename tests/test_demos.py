@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from scenarios import demos as D
+from scenarios.generator import toolkit as D
 from tpinfer import ParameterError
 
 

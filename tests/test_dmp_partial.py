@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from scenarios.bench_methods import synthetic_demos
+from scenarios.bench.methods import synthetic_demos
 from tpinfer import DMPInteractionPrimitive, NonFiniteError, ParameterError, ShapeError
 
 

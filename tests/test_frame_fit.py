@@ -46,8 +46,8 @@ def test_bad_frame_fit_is_a_typed_error(bad):
 
 
 def test_registry_tp_ml_is_tp_em_alignment_with_the_likelihood():
+    from scenarios.episode.protocol import resolve_task
     from scenarios.methods import make_method, method_entry
-    from scenarios.protocol import resolve_task
 
     tower, cuppile = resolve_task("tower"), resolve_task("cuppile")
     ml = make_method("tp-ml", tower).model
@@ -65,9 +65,9 @@ def test_tp_ml_on_tower_infers_the_pair_frame_itself():
     linked frames only together: the object frame wanders by centimetres while the product
     stays right, which is why Tower gives tp-ml the object frame alone.
     """
-    from scenarios import protocol as P
+    from scenarios.episode import protocol as P
+    from scenarios.episode.protocol import resolve_task
     from scenarios.methods import make_method
-    from scenarios.protocol import resolve_task
     from tpinfer import metrics
 
     tower = resolve_task("tower")
@@ -95,9 +95,9 @@ def test_auto_fits_from_two_demonstrations():
 
 
 def _auto_on(task_name: str, position: int, k: int = 1):
-    from scenarios import protocol as P
+    from scenarios.episode import protocol as P
+    from scenarios.episode.protocol import resolve_task
     from scenarios.methods import make_method
-    from scenarios.protocol import resolve_task
 
     task = resolve_task(task_name)
     train, test = P.episode_split(task, position, k, "test2", 0)
@@ -175,9 +175,9 @@ def test_frames_score_chooses_a_smaller_lambda_on_tower_and_a_better_task_point(
     """Tower, dev seed 0, position 1: scored by the frame inference, λ falls to the grid's bottom (the
     held-out robot movement's RMSE, about 25 mm, hides the 1-2 mm frame errors that set λ's effect at the
     task point) and tp-ml's task-point error falls (measured, seeds 0-1: 2.4 -> 1.0 mm median)."""
-    from scenarios import protocol as P
+    from scenarios.episode import protocol as P
+    from scenarios.episode.protocol import resolve_task
     from scenarios.methods import make_method
-    from scenarios.protocol import resolve_task
     from tpinfer import metrics
     from tpinfer.tp_inference import FRAMES_REG_GRID
 
@@ -203,9 +203,9 @@ def test_frames_score_chooses_a_smaller_lambda_on_tower_and_a_better_task_point(
 def test_frames_score_holds_the_yaw_in_every_fold():
     """Cuppile's tp-auto holds the cup's yaw: in the leave-one-out both estimators then infer the same
     frame, so their scores agree and the match (the simpler) is kept."""
-    from scenarios import protocol as P
+    from scenarios.episode import protocol as P
+    from scenarios.episode.protocol import resolve_task
     from scenarios.methods import make_method
-    from scenarios.protocol import resolve_task
 
     cuppile = resolve_task("cuppile")
     train, _ = P.episode_split(cuppile, 1, 1, "test2", 0)

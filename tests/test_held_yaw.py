@@ -79,7 +79,7 @@ def test_cuppile_round_cup_yaw_held_removes_the_dip_the_free_likelihood_makes():
     """Cuppile, Test 2, seed 0, position 4, demonstration 6: tp-ml's free yaw of the round cup turns the
     robot model's Gaussians and its transfer dips 7.6 cm below the demonstration's lowest point; with
     the yaw held the dip is under 1 cm."""
-    from scenarios import protocol as P
+    from scenarios.episode import protocol as P
     from scenarios.methods import make_method
     from scenarios.tasks import get_task
 
@@ -98,8 +98,8 @@ def test_cuppile_round_cup_yaw_held_removes_the_dip_the_free_likelihood_makes():
 def test_cuppile_holds_the_cup_yaw_for_tp_auto_only():
     """tp-auto holds the round cup's yaw on Cuppile; tp-em and tp-ml (whose stored records are of the free
     fit) do not, and no other task holds a yaw."""
+    from scenarios.episode.protocol import resolve_task
     from scenarios.methods import make_method
-    from scenarios.protocol import resolve_task
 
     cuppile = resolve_task("cuppile")
     assert make_method("tp-auto", cuppile).model.held_yaw == {"object": "human"}

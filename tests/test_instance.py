@@ -5,8 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from scenarios import dataset, protocol
-from scenarios.instance import CarrySpan, InstanceError, ObjectSpec, TaskInstance, instance_of
+from scenarios.data import npz as dataset
+from scenarios.episode import protocol as protocol
+from scenarios.layout.instance import CarrySpan, InstanceError, ObjectSpec, TaskInstance, instance_of
 from scenarios.tasks import get_task
 from scenarios.tasks.cuppile import Cuppile
 from tpinfer import ParameterError, TPInferError

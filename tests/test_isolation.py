@@ -12,7 +12,8 @@ from pathlib import Path
 import pytest
 from test_sweep import _specs, fake_episode
 
-from scenarios import isolation, sweep
+from scenarios import sweep
+from scenarios.sweep import isolation as isolation
 from scenarios.sweep import load_results, run_sweep
 
 HERE = Path(__file__).resolve().parent
@@ -131,7 +132,7 @@ def _start_sweep(tmp_path: Path, pid_dir: Path) -> subprocess.Popen:
     code = (
         f"import sys; sys.path.insert(0, {str(HERE)!r})\n"
         "from test_isolation import pid_episode\nfrom test_sweep import _specs\n"
-        "from scenarios import isolation\nfrom scenarios.sweep import run_sweep\n"
+        "from scenarios.sweep import isolation\nfrom scenarios.sweep import run_sweep\n"
         "with isolation.signals_interrupt():\n"
         "    try:\n"
         f"        run_sweep(_specs(n_demos=2), {str(tmp_path / 'out')!r}, workers=2, progress=False,"
@@ -181,7 +182,7 @@ def test_workers_end_with_their_parent(tmp_path, how):
 
 def record_episode(task, position, demo, method, protocol_name, seed):
     """An episode function that returns an EpisodeRecord (as protocol.run_episode will)."""
-    from scenarios.record import EpisodeRecord
+    from scenarios.episode.record import EpisodeRecord
 
     return EpisodeRecord(task, position, demo, method, protocol_name, seed, success=True, rmse_m=0.01)
 

@@ -161,7 +161,7 @@ def test_example_method_by_file_and_by_module(demos, monkeypatch):
 
 
 def test_the_true_frame_ceiling_is_given_every_true_frame():
-    from scenarios import protocol
+    from scenarios.episode import protocol as protocol
     from scenarios.tasks import get_task
 
     task = get_task("cuppile")

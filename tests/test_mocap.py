@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from scenarios.mocap import (
+from scenarios.data.motive import (
     MocapMapping,
     demonstration_from_take,
     load_motive_demos,
@@ -119,6 +119,6 @@ def test_bad_files_raise_data_file_errors(tmp_path):
 
 def test_mocap_take_is_the_shared_type():
     """MotiveTake is the old name of MocapTake (the C3D reader returns the same type)."""
-    from scenarios.mocap import MocapTake, MotiveTake
+    from scenarios.data.motive import MocapTake, MotiveTake
 
     assert MotiveTake is MocapTake and isinstance(read_motive_csv(FIXTURE), MocapTake)

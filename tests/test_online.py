@@ -5,9 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from scenarios import online, protocol, sweep
+from scenarios import sweep
+from scenarios.episode import online as online
+from scenarios.episode import protocol as protocol
+from scenarios.episode.record import TIMING_KEYS
 from scenarios.methods import PARTIAL_RATE_HZ, PartialObservationError, make_method
-from scenarios.record import TIMING_KEYS
 from tpinfer import TPInferError
 
 NEW_KEYS = {"observe", "robot_start_s", "completion_time_s", "human_idle_s", "min_human_robot_distance_m",

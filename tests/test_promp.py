@@ -235,7 +235,7 @@ def test_bad_inputs_raise_typed_errors(demos):
 
 
 def test_bench_methods_reports_its_figures():
-    from scenarios.bench_methods import bench_methods
+    from scenarios.bench.methods import bench_methods
 
     figs = bench_methods(quick=True)  # raises if the small form and eq 4.2 disagree
     for key in ("promp_fit_ms", "promp_predict_ms", "dmp_fit_ms", "dmp_predict_ms", "tp_em_predict_ms",

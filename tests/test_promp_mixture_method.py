@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from scenarios.bench_methods import synthetic_demos
+from scenarios.bench.methods import synthetic_demos
 from scenarios.methods import make_method, method_entry, method_names
 from tpinfer import InteractionProMP, MixtureInteractionProMP, NotFittedError, ParameterError
 from tpinfer.promp_mixture import one_standard_error_choice

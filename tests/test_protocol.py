@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-import scenarios.execution
-from scenarios import protocol
+import scenarios.episode.execute
+from scenarios.episode import protocol as protocol
 from scenarios.tasks.base import _REGISTRY, Task
 from sim.types import EpisodeResult, HumanReplay, RobotPlan, SceneSpec
 from tpinfer import Demonstration, Frame
@@ -97,7 +97,7 @@ def fake_execute(task, demo, robot, gripper, seed=0, video=None, **kw):
 
 @pytest.fixture
 def fake_physics(monkeypatch, fake_task):
-    monkeypatch.setattr(scenarios.execution, "execute_trajectory", fake_execute)
+    monkeypatch.setattr(scenarios.episode.execute, "execute_trajectory", fake_execute)
 
 
 DESIGN_KEYS = {"task", "position", "demo", "method", "protocol", "seed", "success", "predicates",

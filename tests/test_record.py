@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from scenarios.record import KEY_FIELDS, EpisodeRecord, RecordError, record_keys
+from scenarios.episode.record import KEY_FIELDS, EpisodeRecord, RecordError, record_keys
 
 DESIGN_KEYS = {"task", "position", "demo", "method", "protocol", "seed", "success", "predicates",
                "task_error_m", "rmse_m", "jerk", "sim_time_s", "wall_time_s", "failure"}

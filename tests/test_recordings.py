@@ -16,10 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from scenarios.c3d_io import read_c3d, write_c3d
 from scenarios.cli import main
-from scenarios.instance import instance_of
-from scenarios.recordings import (
+from scenarios.data.c3d import read_c3d, write_c3d
+from scenarios.data.recordings import (
     LEAVE_DIST_M,
     REST_DWELL_S,
     EventDetectionError,
@@ -34,6 +33,7 @@ from scenarios.recordings import (
     tilt_angles,
     touch_down,
 )
+from scenarios.layout.instance import instance_of
 from scenarios.tasks import get_task
 
 FIX = Path(__file__).parent / "fixtures"
@@ -173,7 +173,7 @@ def test_imported_demonstrations_match_the_generated_ones(imported, generated):
 
 
 def test_cli_import_writes_the_data_file(tmp_path, capsys):
-    from scenarios.dataset import load_demos
+    from scenarios.data.npz import load_demos
 
     out = tmp_path / "rec.npz"
     assert main(["import", "cuppile", str(C3D), str(CSV), "--mapping", str(MAP), "--out", str(out)]) == 0
@@ -186,7 +186,7 @@ def test_cli_import_writes_the_data_file(tmp_path, capsys):
 @pytest.mark.slow
 def test_imported_instances_replay_both_ways(imported):
     """The oracle of an imported demonstration succeeds physically; shifted by 1.5 cup radii it fails."""
-    from scenarios.execution import execute_trajectory
+    from scenarios.episode.execute import execute_trajectory
 
     task = get_task("cuppile")
     for d in (imported[0], imported[2]):  # one from the C3D file, one from the CSV

@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from scenarios import demos as D
-from scenarios import protocol
-from scenarios.instance import instance_of
+from scenarios.episode import protocol as protocol
+from scenarios.generator import toolkit as D
+from scenarios.layout.instance import instance_of
 from scenarios.methods import make_method
 from scenarios.tasks import get_task
 from scenarios.tasks.signature import POINT_HEIGHT, STROKE_LENGTH

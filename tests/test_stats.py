@@ -5,7 +5,7 @@ import math
 import pytest
 from scipy.stats import binomtest
 
-from scenarios.stats import (
+from scenarios.report.stats import (
     StatsError,
     compare_pair,
     comparison_sentence,

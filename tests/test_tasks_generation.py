@@ -6,8 +6,8 @@ import json
 import numpy as np
 import pytest
 
-from scenarios import demos as D
-from scenarios.instance import instance_of
+from scenarios.generator import toolkit as D
+from scenarios.layout.instance import instance_of
 from scenarios.tasks import get_task, task_names
 from scenarios.tasks.base import UnknownTaskError
 from sim.constants import GEOMETRY

@@ -163,8 +163,8 @@ def test_bad_em_parameters(kw):
 
 
 def test_registry_tp_em_on_tower_uses_a_frame_per_cup():
+    from scenarios.episode.protocol import resolve_task
     from scenarios.methods import make_method, method_entry
-    from scenarios.protocol import resolve_task
 
     tower, cuppile = resolve_task("tower"), resolve_task("cuppile")
     em = make_method("tp-em", tower).model
@@ -182,7 +182,7 @@ def test_tower_cup_frames_in_the_robot_model_outvote_the_robot_cup_at_the_grasp(
     linked cup frames in tp-em's robot model the product pulls the grasp away from ``robot_cup``
     (median 2.4 cm, the ``bridging`` failures of that position); with the pair's frame alone it stays
     near the cup (about 1.1 cm), as the registered configuration does."""
-    from scenarios import protocol as P
+    from scenarios.episode import protocol as P
     from scenarios.methods import make_method
 
     tower = P.resolve_task("tower", str(Path(__file__).parents[1] / "docs/results/varied_robot_cup_setups.json"))

@@ -5,10 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from scenarios import protocol
 from scenarios.cli import main
-from scenarios.feasibility import UnreachableSetupError
-from scenarios.setups import SetupFileError, load_setups
+from scenarios.episode import protocol as protocol
+from scenarios.layout.feasibility import UnreachableSetupError
+from scenarios.layout.setups import SetupFileError, load_setups
 
 FIXTURE = "tests/fixtures/user_setups.json"
 
@@ -48,9 +48,9 @@ def test_bad_setups_are_typed_errors_and_one_cli_line(tmp_path, capsys, content,
 def test_records_carry_frame_errors_of_inferred_frames_only(monkeypatch):
     from test_protocol import fake_execute
 
-    import scenarios.execution
+    import scenarios.episode.execute
 
-    monkeypatch.setattr(scenarios.execution, "execute_trajectory", fake_execute)
+    monkeypatch.setattr(scenarios.episode.execute, "execute_trajectory", fake_execute)
     tp = protocol.run_episode("signature", 1, 3, "tp-planar", "test2", 0)
     assert set(tp.frame_errors) == {"object"}  # the seats are given, not inferred
     assert 0.0 <= tp.frame_errors["object"]["position_m"] < 0.02 and abs(tp.frame_errors["object"]["yaw_deg"]) < 10
@@ -59,7 +59,7 @@ def test_records_carry_frame_errors_of_inferred_frames_only(monkeypatch):
 
 
 def test_vary_changes_one_variability_and_is_checked_up_front():
-    from scenarios.recording import Variability
+    from scenarios.generator.variability import Variability
 
     noisy = protocol.resolve_task("cuppile", vary="noise=0.005")
     assert noisy.variability == Variability(noise=0.005)

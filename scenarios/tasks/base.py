@@ -33,8 +33,8 @@ from typing import Any
 
 import numpy as np
 
-from scenarios.instance import TaskInstance, instance_of
-from scenarios.setups import CUP, DEFAULT_SETUPS
+from scenarios.layout.instance import TaskInstance, instance_of
+from scenarios.layout.setups import CUP, DEFAULT_SETUPS
 from sim.types import Carry, HumanReplay, RobotPlan, SceneSpec
 from tpinfer import Demonstration, NonFiniteError, ParameterError, ShapeError, TPInferError
 
@@ -215,7 +215,7 @@ class ViaPointTask(Task):
         Raises:
             scenarios.demos.UnreachableSetupError: a target is out of reach or off the table.
         """
-        from scenarios.demos import Variability
+        from scenarios.generator.toolkit import Variability
 
         if not isinstance(rng, np.random.Generator):
             raise ParameterError(f"{self.name}: rng must be a numpy.random.Generator (np.random.default_rng(seed)), "
@@ -232,7 +232,7 @@ class ViaPointTask(Task):
 
     def draw_placements(self, setup, rng: np.random.Generator) -> list:
         """The object frames of the ``n_demos`` demonstrations (:func:`scenarios.demos.placements`)."""
-        from scenarios.demos import placements
+        from scenarios.generator.toolkit import placements
 
         return placements(setup, rng, yaw_offset=self.yaw_offset, yaw_spread=self.yaw_spread,
                           count=self.n_demos)
@@ -297,7 +297,7 @@ class ViaPointTask(Task):
         is given, blended in and out smoothly over the instance's
         ``shift_window`` (:func:`scenarios.recording.shift_robot`).
         """
-        from scenarios.recording import shift_robot
+        from scenarios.generator.variability import shift_robot
 
         shifted, _ = shift_robot(demo.robot, instance_of(demo).shift_window, distance, rng, direction=direction)
         return shifted
@@ -336,8 +336,8 @@ class ViaPointTask(Task):
             scenarios.recordings.RecordingError: the recording lacks what the task needs (names what to add).
             scenarios.feasibility.UnreachableSetupError: the robot movement is out of the Jaco's reach.
         """
-        from scenarios.feasibility import check_reach
-        from scenarios.recordings import RecordingError, demonstration_from_recording
+        from scenarios.data.recordings import RecordingError, demonstration_from_recording
+        from scenarios.layout.feasibility import check_reach
 
         if rec.task != self.name:
             raise RecordingError(f"{rec.where}: a recording of {rec.task!r} cannot become a {self.name!r} "
@@ -361,7 +361,7 @@ def withdrawal(last: np.ndarray, setup, duration: float, rate_hz: float = 100.0)
     back left the resting hand within 4-8 mm of the robot's path in the setups
     where the human sits at the table's short end, positions 4 and 5.)
     """
-    from scenarios.paths import MinJerkPath, Via
+    from scenarios.generator.paths import MinJerkPath, Via
 
     away = setup.human_frame.apply(HAND_REST)
     path = MinJerkPath([Via(last, stop=True), Via(away, stop=True, time=duration)], speed=1.0)

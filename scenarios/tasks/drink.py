@@ -32,9 +32,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from scenarios import demos as D
-from scenarios.instance import CarrySpan, ObjectSpec, TaskInstance
-from scenarios.recordings import RecordedObject, RecordingSpec
+from scenarios.data.recordings import RecordedObject, RecordingSpec
+from scenarios.generator import toolkit as D
+from scenarios.layout.instance import CarrySpan, ObjectSpec, TaskInstance
 from scenarios.tasks.base import Predicate, ViaPointTask, demonstration, register
 from sim.constants import GRIPPER_CLOSE_S, PREGRASP_HEIGHT
 from tpinfer import Demonstration

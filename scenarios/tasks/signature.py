@@ -42,9 +42,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from scenarios import demos as D
-from scenarios.instance import ObjectSpec, TaskInstance
-from scenarios.recordings import RecordedObject, RecordingSpec
+from scenarios.data.recordings import RecordedObject, RecordingSpec
+from scenarios.generator import toolkit as D
+from scenarios.layout.instance import ObjectSpec, TaskInstance
 from scenarios.tasks.base import Predicate, ViaPointTask, demonstration, register
 from sim.constants import TRACE_MAX_TOL, TRACE_MEAN_TOL
 from tpinfer import Demonstration

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from scenarios.setups import Setup
+from scenarios.layout.setups import Setup
 from sim.constants import OBJECT_KINDS
 from sim.types import ObjectSpec
 from tpinfer import Demonstration, Frame, TPInferError

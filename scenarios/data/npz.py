@@ -126,7 +126,7 @@ def save_demos(path: str | Path, demos: Sequence[Demonstration]) -> Path:
 
 
 def _instance_dict(inst: Any, i: int) -> dict[str, Any]:
-    from scenarios.instance import TaskInstance
+    from scenarios.layout.instance import TaskInstance
 
     if isinstance(inst, TaskInstance):
         return inst.to_dict()
@@ -138,7 +138,7 @@ def _instance_dict(inst: Any, i: int) -> dict[str, Any]:
 
 def _load_instance(z: dict[str, np.ndarray], i: int, where: str) -> Any:
     """The task instance of demonstration ``i`` of a file (None when the file stores none)."""
-    from scenarios.instance import InstanceError, TaskInstance
+    from scenarios.layout.instance import InstanceError, TaskInstance
 
     if "instance_json" not in z:
         return None
@@ -267,7 +267,7 @@ def generate_task_demos(task, positions: Iterable[int] | None = None, seed: int 
     generator per position, seeded from (seed, task, position)), so a file
     written from this and an episode of ``tpinfer-sim run`` agree.
     """
-    from scenarios import protocol
+    from scenarios.episode import protocol as protocol
 
     t = protocol.resolve_task(task)
     pos = range(1, t.n_positions + 1) if positions is None else [int(p) for p in positions]

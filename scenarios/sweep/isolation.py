@@ -146,7 +146,7 @@ def signals_interrupt(signums: Iterable[int] = (signal.SIGINT, signal.SIGTERM)) 
 # ---------------------------------------------------------------- results
 def failure_record(reason: str, identity: dict[str, Any], wall_time_s: float = 0.0) -> dict[str, Any]:
     """The complete episode record of a job that failed with ``reason`` (every key, success False)."""
-    from scenarios.record import EpisodeRecord
+    from scenarios.episode.record import EpisodeRecord
 
     return EpisodeRecord.failed(reason, wall_time_s=wall_time_s, **identity).to_json()
 
@@ -162,7 +162,7 @@ def execute(job: Job, *, here: bool = False) -> dict[str, Any]:
     With ``here`` (no child process), a ``KeyboardInterrupt`` propagates:
     it may be the user's Ctrl-C.
     """
-    from scenarios.record import jsonable
+    from scenarios.episode.record import jsonable
 
     t0 = time.perf_counter()
     try:

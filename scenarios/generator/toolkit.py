@@ -16,26 +16,14 @@ Executing a trajectory in a demonstration's scene is :func:`scenarios.execution.
 
 from __future__ import annotations
 
-from scenarios.feasibility import (  # noqa: F401
-    HUMAN_REACH,
-    REACH_PATH,
-    REACH_SHOULDER,
-    REACH_TARGET,
-    REACH_TOP,
-    UnreachableSetupError,
-    check_clearance,
-    check_human_reach,
-    check_on_table,
-    check_reach,
-)
-from scenarios.paths import (  # noqa: F401
+from scenarios.generator.paths import (  # noqa: F401
     ChainPath,
     MinJerkPath,
     PolylinePath,
     Via,
     bulge_point,
 )
-from scenarios.recording import (  # noqa: F401
+from scenarios.generator.variability import (  # noqa: F401
     MOCAP_RATE,
     Style,
     Variability,
@@ -51,7 +39,19 @@ from scenarios.recording import (  # noqa: F401
     smooth_window,
     step_of,
 )
-from scenarios.setups import (  # noqa: F401
+from scenarios.layout.feasibility import (  # noqa: F401
+    HUMAN_REACH,
+    REACH_PATH,
+    REACH_SHOULDER,
+    REACH_TARGET,
+    REACH_TOP,
+    UnreachableSetupError,
+    check_clearance,
+    check_human_reach,
+    check_on_table,
+    check_reach,
+)
+from scenarios.layout.setups import (  # noqa: F401
     BOTTLE_HEIGHT,
     CUP,
     DEFAULT_SETUPS,
@@ -75,7 +75,7 @@ from scenarios.setups import (  # noqa: F401
 
 def __getattr__(name: str):
     if name == "execute_trajectory":  # the simulator is imported only when used
-        from scenarios.execution import execute_trajectory
+        from scenarios.episode.execute import execute_trajectory
 
         return execute_trajectory
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

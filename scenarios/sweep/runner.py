@@ -39,10 +39,11 @@ from typing import Any
 
 import numpy as np
 
-from scenarios import isolation, protocol
-from scenarios.isolation import BLAS_ENV, DEFAULT_TIMEOUT_S, pin_blas
+from scenarios.episode import protocol as protocol
+from scenarios.episode.record import jsonable
 from scenarios.methods import MethodImportError, check_method
-from scenarios.record import jsonable
+from scenarios.sweep import isolation as isolation
+from scenarios.sweep.isolation import BLAS_ENV, DEFAULT_TIMEOUT_S, pin_blas
 from tpinfer import DataFileError, TPInferError
 
 __all__ = ["BLAS_ENV", "DEFAULT_TIMEOUT_S", "EXECUTORS", "KEY_FIELDS", "LOCK_FILE", "RESULTS_FILE",

@@ -38,7 +38,7 @@ class ValidityJob:
 def jobs_for(tasks: Iterable[str], seed: int = 0, data: str | None = None, positions: Sequence[int] | None = None,
              demos: Sequence[int] | None = None, shift_radii: float = SHIFT_RADII) -> list[ValidityJob]:
     """Every demonstration of ``tasks`` (optionally only ``positions`` / ``demos``) as jobs."""
-    from scenarios import protocol
+    from scenarios.episode import protocol as protocol
 
     out = []
     for name in tasks:
@@ -56,8 +56,8 @@ def check_one(job: ValidityJob) -> dict:
     """Oracle and shifted oracle of one demonstration -> a plain dict of the outcome."""
     from threadpoolctl import threadpool_limits
 
-    from scenarios import protocol
-    from scenarios.execution import execute_trajectory
+    from scenarios.episode import protocol as protocol
+    from scenarios.episode.execute import execute_trajectory
     from scenarios.tasks import task_names
 
     with threadpool_limits(1):
@@ -88,7 +88,7 @@ def run_checks(jobs: Sequence[ValidityJob], workers: int = 1) -> Iterator[dict]:
     if workers > 1 and len(jobs) > 1:
         import multiprocessing
 
-        from scenarios.isolation import blas_env, pin_blas
+        from scenarios.sweep.isolation import blas_env, pin_blas
 
         with blas_env(), ProcessPoolExecutor(max_workers=min(workers, len(jobs)), initializer=pin_blas,
                                              mp_context=multiprocessing.get_context("spawn")) as pool:

@@ -66,8 +66,8 @@ from typing import Any
 
 import numpy as np
 
-from scenarios.mocap import UNITS as MOTIVE_UNITS
-from scenarios.mocap import MocapTake, mat_to_quat, mean_frame, quat_to_mat, tracked_span
+from scenarios.data.motive import UNITS as MOTIVE_UNITS
+from scenarios.data.motive import MocapTake, mat_to_quat, mean_frame, quat_to_mat, tracked_span
 from sim.constants import GEOMETRY, GRIPPER_CLOSE_S, TABLE_TOP_Z
 from tpinfer import DEFAULT_STEPS, DataFileError, Demonstration, Frame, TPInferError
 
@@ -1072,7 +1072,7 @@ def _task_frames(spec: RecordingSpec, rec: Recording, setup, placements: Mapping
 
 def _setup(rec: Recording):
     """A :class:`scenarios.setups.Setup` whose seat frames are the recorded seats (position and yaw)."""
-    from scenarios.setups import Setup
+    from scenarios.layout.setups import Setup
 
     hf, rf = rec.frames["human"], rec.frames["robot"]
     return Setup(f"{Path(rec.source).name} position {rec.position}", human_xy=(float(hf.b[0]), float(hf.b[1])),
@@ -1097,8 +1097,8 @@ def _pose_extras(spec: RecordingSpec, rec: Recording, steps: int) -> dict[str, A
 
 def _robot_parts(spec: RecordingSpec, fr: Mapping[str, float], steps: int) -> dict[str, Any]:
     """Gripper schedule, task point, shift window and held offset of the robot part."""
-    from scenarios.recording import gripper_schedule, step_of
-    from scenarios.setups import CupGeometry, held_offset
+    from scenarios.generator.variability import gripper_schedule, step_of
+    from scenarios.layout.setups import CupGeometry, held_offset
 
     if spec.robot_object is None:
         grip, offset = np.zeros(steps), (0.0, 0.0, 0.0)
@@ -1118,7 +1118,7 @@ def demonstration_from_recording(spec: RecordingSpec, rec: Recording, steps: int
         RecordingError: an event outside its movement, a robot part too short for the task, or an
             instance that does not validate (the message names the file and the demonstration).
     """
-    from scenarios.instance import CarrySpan, InstanceError, TaskInstance
+    from scenarios.layout.instance import CarrySpan, InstanceError, TaskInstance
     from sim.types import ObjectSpec
 
     check_durations(spec, rec)
@@ -1176,8 +1176,8 @@ def read_take(path: str | Path, mapping: RecordingMapping) -> MocapTake:
         MappingError: the mapping's units contradict a Motive file's Length Units.
         tpinfer.DataFileError: the file is not a readable take of its type.
     """
-    from scenarios.c3d_io import read_c3d
-    from scenarios.mocap import read_motive_csv
+    from scenarios.data.c3d import read_c3d
+    from scenarios.data.motive import read_motive_csv
 
     p = check_take_file(path)
     if p.suffix.lower() == ".c3d":

@@ -28,9 +28,9 @@ from typing import Any
 
 import numpy as np
 
+from scenarios.episode.record import jsonable
 from scenarios.methods import REGISTRY, method_entry
-from scenarios.record import jsonable
-from scenarios.stats import comparison_sentence, paired_comparisons, wilson_interval
+from scenarios.report.stats import comparison_sentence, paired_comparisons, wilson_interval
 
 #: The thesis' numbers (DESIGN.md "The thesis in numbers"): mean over positions, in [m].
 #: {task: {metric: {(method, protocol): value}}}, metric "task_error_m" or "rmse_m".
@@ -480,7 +480,7 @@ def plot_model(task: str, position: int, demo: int, protocol_name: str, methods:
     Four panels over normalised time: human x and y, robot x and y; the
     predictions carry a 2-sigma band where the method gives a covariance.
     """
-    from scenarios import protocol
+    from scenarios.episode import protocol as protocol
 
     preds = {m: protocol.fit_and_predict(task, position, demo, m, protocol_name, seed) for m in methods}
     first = next(iter(preds.values()), None)
@@ -520,7 +520,7 @@ def plot_model(task: str, position: int, demo: int, protocol_name: str, methods:
 def plot_jerk(task: str, position: int, protocol_name: str, methods: Sequence[str], seed: int,
               path: Path) -> Path | None:
     """Jerk profiles per trajectory at one position: the demonstrations and each method (Fig 6.6)."""
-    from scenarios import protocol
+    from scenarios.episode import protocol as protocol
 
     demos = protocol.demonstrations(task, position, seed)
     plt = _plt()

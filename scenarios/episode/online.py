@@ -200,7 +200,7 @@ def replanned(plan: Any, t_obs: float, updates: list[tuple[float, np.ndarray, np
 
 def _fit(t: Any, position: int, demo: int, method: str, protocol: str, seed: int, data: str | None):
     """(train, test, fitted BoundMethod or None, fit seconds, failure) of one episode."""
-    from scenarios import protocol as P
+    from scenarios.episode import protocol as P
     from scenarios.methods import check_method, make_method
 
     P.check_episode(t, position, demo, protocol, data)
@@ -217,7 +217,7 @@ def _fit(t: Any, position: int, demo: int, method: str, protocol: str, seed: int
 
 def _predict(bound: Any, t: Any, test: Any, t_obs: float, observe: float):
     """(prediction, seconds, failure) from the prefix observed by ``t_obs``."""
-    from scenarios import protocol as P
+    from scenarios.episode import protocol as P
     from scenarios.methods import PARTIAL_RATE_HZ, PartialObservationError
 
     prefix = human_prefix(test, t_obs, PARTIAL_RATE_HZ)
@@ -268,7 +268,7 @@ def observe_episode(t: Any, position: int, demo: int, method: str, protocol: str
                     replan_hz: float | None = None, *, data: str | None = None, video: str | None = None,
                     observers: tuple = ()) -> dict[str, Any]:
     """The record fields of one online episode (module docstring); failures are fields, never exceptions."""
-    from scenarios import protocol as P
+    from scenarios.episode import protocol as P
     from scenarios.methods import PARTIAL_RATE_HZ
 
     train, test, bound, fit_s, failure = _fit(t, position, demo, method, protocol, seed, data)
@@ -297,8 +297,8 @@ def observe_episode(t: Any, position: int, demo: int, method: str, protocol: str
 def _simulate_together(t: Any, test: Any, plan: Any, t_obs: float, video: str | None,
                        observers: tuple) -> dict[str, Any]:
     """Human and robot in one physical episode (the robot from ``t_obs``): the record's physical fields."""
-    from scenarios import protocol as P
-    from scenarios.execution import execute_with_video
+    from scenarios.episode import protocol as P
+    from scenarios.episode.execute import execute_with_video
 
     res = execute_with_video(t, test, plan, video, observers, robot_start_s=t_obs)
     return P.physical_fields(res, test, np.asarray(plan.times), np.asarray(plan.points), video)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scenarios.paths import MinJerkPath, Via
+from scenarios.generator.paths import MinJerkPath, Via
 from tpinfer import DEFAULT_STEPS, ParameterError, resample
 
 #: Mocap sampling rate of the thesis' OptiTrack recordings, in [Hz].

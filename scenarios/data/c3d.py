@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from scenarios.mocap import Y_UP_TO_Z_UP, MocapTake
+from scenarios.data.motive import Y_UP_TO_Z_UP, MocapTake
 from tpinfer import DataFileError
 
 #: ``POINT:UNITS`` spellings and their factor to metres.

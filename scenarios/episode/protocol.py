@@ -38,8 +38,8 @@ from typing import Any
 
 import numpy as np
 
+from scenarios.episode.record import TIMING_KEYS, EpisodeRecord  # noqa: F401  (TIMING_KEYS: re-exported)
 from scenarios.methods import BoundMethod, check_method, make_method
-from scenarios.record import TIMING_KEYS, EpisodeRecord  # noqa: F401  (TIMING_KEYS: re-exported)
 from scenarios.tasks.base import Task, get_task
 from tpinfer import Demonstration, Frame, Prediction, TPInferError
 
@@ -86,7 +86,7 @@ def variability_setting(vary: str) -> Any:
     """
     from dataclasses import fields
 
-    from scenarios.recording import Variability
+    from scenarios.generator.variability import Variability
 
     name, sep, value = str(vary).partition("=")
     names = [f.name for f in fields(Variability)]
@@ -116,7 +116,7 @@ def resolve_task(task: str | Task, setups: str | None = None, vary: str | None =
         t = type(t)(**{**dict(t.settings()), "variability": variability_setting(vary)})
     if setups is None:
         return t
-    from scenarios.setups import load_setups
+    from scenarios.layout.setups import load_setups
 
     user = type(t)(**{**dict(t.settings()), "setups": load_setups(setups)})
     for p in range(1, user.n_positions + 1):
@@ -146,7 +146,7 @@ def check_episode(task: Task, position: int, demo: int, protocol: str, data: str
 
 
 def _check_data_episode(task: Task, position: int, demo: int, protocol: str, data: str) -> None:
-    from scenarios import datasource
+    from scenarios.data import source as datasource
 
     have = datasource.positions(data, task.name)
     if int(position) not in have:
@@ -198,7 +198,7 @@ def numbered_demos(task: str | Task, position: int, seed: int, data: str | None 
     """``{demo number: demonstration}`` of a position: the generator's (numbered from 1) or the data's."""
     t = resolve_task(task)
     if data is not None:
-        from scenarios import datasource
+        from scenarios.data import source as datasource
 
         check_episode(t, position, min(datasource.position_demos(data, t.name, int(position))), PROTOCOLS[0],
                       data)
@@ -211,7 +211,7 @@ def all_positions(task: Task, data: str | None = None) -> list[int]:
     """The positions of ``task`` (1..n_positions, or those in the data)."""
     if data is None:
         return list(range(1, task.n_positions + 1))
-    from scenarios import datasource
+    from scenarios.data import source as datasource
 
     return datasource.positions(data, task.name)
 
@@ -409,7 +409,7 @@ def run_episode(
                         protocol=protocol, seed=int(seed), episode_seed=ep_seed, data=data, setups=setups,
                         vary=vary, observe=observe, replan_hz=replan_hz)
     if observe is not None and observe < 1.0:
-        from scenarios.online import observe_episode
+        from scenarios.episode.online import observe_episode
 
         rec = rec.update(**observe_episode(t, position, demo, method, protocol, seed, observe, replan_hz,
                                            data=data, video=video, observers=observers))
@@ -449,7 +449,7 @@ def simulate(
     :class:`sim.errors.SimError` (e.g. a video file that cannot be written)
     propagates.
     """
-    from scenarios.execution import execute_trajectory
+    from scenarios.episode.execute import execute_trajectory
 
     robot = np.asarray(robot, dtype=np.float64)
     gripper = np.asarray(gripper, dtype=np.float64)
@@ -559,7 +559,7 @@ def execute_episode(task: str | Task, position: int, demo: int, robot: np.ndarra
 
 def robot_duration(demo: Demonstration) -> float:
     """Real duration of the robot's movement in [s] (:func:`scenarios.instance.robot_duration`)."""
-    from scenarios.instance import robot_duration as duration
+    from scenarios.layout.instance import robot_duration as duration
 
     return duration(demo)
 

@@ -37,7 +37,7 @@ from sim.constants import (  # noqa: F401  (re-exported for the task files)
 from tpinfer import Frame, TPInferError
 
 if TYPE_CHECKING:
-    from scenarios.recording import Variability
+    from scenarios.generator.variability import Variability
 
 #: Table top height above the floor, in [m].
 TABLE_Z = TABLE_TOP_Z

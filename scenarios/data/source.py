@@ -17,8 +17,8 @@ from __future__ import annotations
 from collections import OrderedDict
 from pathlib import Path
 
-from scenarios.dataset import load_demos
-from scenarios.instance import InstanceError, instance_of
+from scenarios.data.npz import load_demos
+from scenarios.layout.instance import InstanceError, instance_of
 from tpinfer import DataFileError, Demonstration
 
 _CACHE: OrderedDict[tuple, tuple[tuple[str, int, int, Demonstration], ...]] = OrderedDict()

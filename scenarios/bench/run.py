@@ -13,9 +13,9 @@ from collections.abc import Callable
 
 #: (module, function) of each bench part, run in this order.
 PARTS: tuple[tuple[str, str], ...] = (
-    ("scenarios.bench_core", "bench_core"),
-    ("scenarios.bench_methods", "bench_methods"),
-    ("scenarios.bench_sim", "bench_sim"),
+    ("scenarios.bench.core", "bench_core"),
+    ("scenarios.bench.methods", "bench_methods"),
+    ("scenarios.bench.sim", "bench_sim"),
 )
 
 

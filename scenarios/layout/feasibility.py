@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from scenarios.setups import CUP, TABLE_SIZE, TABLE_Z, Setup
+from scenarios.layout.setups import CUP, TABLE_SIZE, TABLE_Z, Setup
 from sim.constants import SHOULDER_HEIGHT
 from tpinfer import TPInferError
 

@@ -1,0 +1,3 @@
+"""Reports and studies: summaries with intervals, paired tests, plots, markdown, stored studies and their tables."""
+
+from scenarios.report.report import *  # noqa: F403
