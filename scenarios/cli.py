@@ -244,7 +244,7 @@ def _cmd_demos(args: argparse.Namespace) -> int:
     if args.positions:
         for p in args.positions:
             protocol.check_episode(task, p, 1, "test1")
-    demos = dataset.generate_task_demos(task, args.positions, seed=args.seed)
+    demos = protocol.generate_task_demos(task, args.positions, seed=args.seed)
     dataset.save_demos(out, demos)
     n_pos = len(args.positions) if args.positions else task.n_positions
     print(f"wrote {len(demos)} demonstrations of {task.name} ({n_pos} positions, seed {args.seed}) to {out}")

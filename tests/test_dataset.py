@@ -7,7 +7,8 @@ import zipfile
 import numpy as np
 import pytest
 
-from scenarios.data.npz import REQUIRED_KEYS, generate_task_demos, load_demos, save_demos
+from scenarios.data.npz import REQUIRED_KEYS, load_demos, save_demos
+from scenarios.episode.protocol import generate_task_demos
 from scenarios.tasks import get_task
 from tpinfer import DataFileError, Demonstration, Frame
 

@@ -20,7 +20,7 @@ def _strip(rec):
 @pytest.fixture(scope="module")
 def cup_file(tmp_path_factory):
     path = tmp_path_factory.mktemp("data") / "cuppile.npz"
-    dataset.save_demos(path, dataset.generate_task_demos("cuppile", None, seed=0))
+    dataset.save_demos(path, protocol.generate_task_demos("cuppile", None, seed=0))
     return str(path)
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from scenarios.data.npz import generate_task_demos
+from scenarios.episode.protocol import generate_task_demos
 from scenarios.methods import check_method, make_method, method_entry, method_names
 from scenarios.tasks import get_task
 from tpinfer.metrics import task_point_error

@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import json
 import zipfile
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -260,21 +260,4 @@ def load_demos(path: str | Path) -> list[Demonstration]:
     return out
 
 
-def generate_task_demos(task, positions: Iterable[int] | None = None, seed: int = 0) -> list[Demonstration]:
-    """The demonstrations of ``task`` (a name or a Task) at ``positions`` (default all), for sweep seed ``seed``.
-
-    The same demonstrations the evaluation uses (``scenarios.protocol``: one
-    generator per position, seeded from (seed, task, position)), so a file
-    written from this and an episode of ``tpinfer-sim run`` agree.
-    """
-    from scenarios.episode import protocol as protocol
-
-    t = protocol.resolve_task(task)
-    pos = range(1, t.n_positions + 1) if positions is None else [int(p) for p in positions]
-    demos: list[Demonstration] = []
-    for p in pos:
-        demos.extend(protocol.demonstrations(t, p, int(seed)))
-    return demos
-
-
-__all__ = ["FORMAT", "FORMATS", "REQUIRED_KEYS", "read_npz", "generate_task_demos", "load_demos", "save_demos"]
+__all__ = ["FORMAT", "FORMATS", "REQUIRED_KEYS", "read_npz", "load_demos", "save_demos"]

@@ -33,6 +33,7 @@ import hashlib
 import math
 import time
 from collections import OrderedDict
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -555,6 +556,21 @@ def execute_episode(task: str | Task, position: int, demo: int, robot: np.ndarra
     on_demo = robot if robot.shape[0] == test.steps else resample(robot, test.steps)
     rec = rec.update(**scores(t, test, on_demo), **simulate(t, test, robot, gripper, ep_seed, video=video))
     return rec.update(wall_time_s=time.perf_counter() - t0)
+
+
+def generate_task_demos(task, positions: Iterable[int] | None = None, seed: int = 0) -> list[Demonstration]:
+    """The demonstrations of ``task`` (a name or a Task) at ``positions`` (default all), for sweep seed ``seed``.
+
+    The same demonstrations the evaluation uses (``scenarios.protocol``: one
+    generator per position, seeded from (seed, task, position)), so a file
+    written from this and an episode of ``tpinfer-sim run`` agree.
+    """
+    t = resolve_task(task)
+    pos = range(1, t.n_positions + 1) if positions is None else [int(p) for p in positions]
+    demos: list[Demonstration] = []
+    for p in pos:
+        demos.extend(demonstrations(t, p, int(seed)))
+    return demos
 
 
 def robot_duration(demo: Demonstration) -> float:
