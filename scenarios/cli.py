@@ -254,7 +254,7 @@ def _cmd_demos(args: argparse.Namespace) -> int:
 def _cmd_import(args: argparse.Namespace) -> int:
     """``tpinfer-sim import TASK FILE... --mapping MAP --out DATA.npz`` (docs/recordings.md)."""
     from scenarios.data import npz as dataset
-    from scenarios.data.recordings import import_recordings, load_mapping
+    from scenarios.data.importer import import_recordings, load_mapping
     from scenarios.episode import protocol as protocol
 
     task = protocol.resolve_task(args.task)

@@ -17,8 +17,7 @@ import numpy as np
 import pytest
 
 from scenarios.cli import main
-from scenarios.data.c3d import read_c3d, write_c3d
-from scenarios.data.recordings import (
+from scenarios.data import (
     LEAVE_DIST_M,
     REST_DWELL_S,
     EventDetectionError,
@@ -33,6 +32,7 @@ from scenarios.data.recordings import (
     tilt_angles,
     touch_down,
 )
+from scenarios.data.c3d import read_c3d, write_c3d
 from scenarios.layout.instance import instance_of
 from scenarios.tasks import get_task
 

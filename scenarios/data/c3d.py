@@ -1,4 +1,4 @@
-"""C3D motion-capture files (markers only) as :class:`scenarios.mocap.MocapTake`, through the ``c3d`` library.
+"""C3D motion-capture files (markers only) as :class:`scenarios.data.motive.MocapTake`, through the ``c3d`` library.
 
 A C3D file holds 3-D points (markers) per frame, labelled in ``POINT:LABELS``,
 sampled at ``POINT:RATE`` [Hz], in ``POINT:UNITS`` (``mm``, ``cm`` or ``m``).
@@ -7,9 +7,9 @@ invalid (occluded) sample, which becomes a NaN row here. Times run from 0 at
 the file's first frame: ``t = (frame - first_frame) / rate`` [s].
 
 Axes: ``up = "y"`` (the Motive/OptiTrack default) converts ``(X, Y, Z)`` to the
-testbed's Z-up ``(X, -Z, Y)`` (:data:`scenarios.mocap.Y_UP_TO_Z_UP`); ``up = "z"``
+testbed's Z-up ``(X, -Z, Y)`` (:data:`scenarios.data.motive.Y_UP_TO_Z_UP`); ``up = "z"``
 keeps them. C3D has no rigid bodies: a frame or an object orientation comes
-from three markers (see :mod:`scenarios.recordings`).
+from three markers (see :mod:`scenarios.data.take`).
 
 :func:`write_c3d` writes such a file (fixtures, converters), with the
 library's writer.
@@ -21,6 +21,7 @@ import warnings
 from collections.abc import Mapping
 from pathlib import Path
 
+import c3d
 import numpy as np
 
 from scenarios.data.motive import Y_UP_TO_Z_UP, MocapTake
@@ -28,14 +29,6 @@ from tpinfer import DataFileError
 
 #: ``POINT:UNITS`` spellings and their factor to metres.
 C3D_UNITS = {"mm": 0.001, "millimeters": 0.001, "cm": 0.01, "centimeters": 0.01, "m": 1.0, "meters": 1.0}
-
-
-def _c3d():
-    try:
-        import c3d
-    except ImportError:  # pragma: no cover - a declared dependency
-        raise DataFileError("reading C3D files needs the c3d package: pip install 'c3d>=0.6'") from None
-    return c3d
 
 
 def _axes(up: str, who: str) -> np.ndarray:
@@ -54,7 +47,6 @@ def _scale(units: str, where: str) -> float:
 
 def _read_points(path: Path) -> tuple[dict[str, str], list[str], np.ndarray]:
     """(info, labels, points (K, P, 4): x, y, z in file units and the residual) of a C3D file."""
-    c3d = _c3d()
     where = str(path)
     try:
         with path.open("rb") as fh, warnings.catch_warnings():
@@ -80,7 +72,7 @@ def _read_points(path: Path) -> tuple[dict[str, str], list[str], np.ndarray]:
 
 
 def read_c3d(path: str | Path, *, up: str = "y", units: str | None = None) -> MocapTake:
-    """Read a C3D file's labelled points into a :class:`~scenarios.mocap.MocapTake` (markers only).
+    """Read a C3D file's labelled points into a :class:`~scenarios.data.motive.MocapTake` (markers only).
 
     Args:
         path: the ``.c3d`` file.
@@ -132,7 +124,6 @@ def write_c3d(path: str | Path, times: np.ndarray, markers: Mapping[str, np.ndar
         resolution: None writes float32 points; a number [file units] writes 16-bit integer
             points with that scale (``POINT:SCALE``), half the size.
     """
-    c3d = _c3d()
     times = np.asarray(times, dtype=np.float64)
     if times.ndim != 1 or times.size < 2 or np.any(np.diff(times) <= 0):
         raise DataFileError("write_c3d: times must be (K,) increasing, K >= 2")

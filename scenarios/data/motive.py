@@ -6,11 +6,11 @@ hand, its centre translated to the cup centre / the bottle's spout / the
 thumb-index point, one for the human's movement and one for the robot's.
 This module reads such a take, exported from Motive as CSV (format 1.2x,
 Rotation Type = Quaternion, header on), into a :class:`MocapTake` (the type the
-C3D reader, :func:`scenarios.c3d_io.read_c3d`, returns too; ``MotiveTake`` is
+C3D reader, :func:`scenarios.data.c3d.read_c3d`, returns too; ``MotiveTake`` is
 its former name) and, without a task instance, into a
 :class:`tpinfer.Demonstration`. Importing recordings that a task can replay
 (with a mapping file, object start poses and events) is
-:mod:`scenarios.recordings` (``tpinfer-sim import``, docs/recordings.md).
+:mod:`scenarios.data.importer` (``tpinfer-sim import``, docs/recordings.md).
 
 File layout (the rows Motive writes)::
 

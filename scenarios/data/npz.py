@@ -17,14 +17,14 @@ key                 shape / dtype   meaning
 ``meta_json``       (N,) str        each demonstration's ``meta`` as JSON, its task
                                     instance left out (optional)
 ``instance_json``   (N,) str        each demonstration's task instance
-                                    (:meth:`scenarios.instance.TaskInstance.to_dict`,
+                                    (:meth:`scenarios.layout.instance.TaskInstance.to_dict`,
                                     schema ``tpinfer-instance/1``; "" for none; optional)
 ``format``          () str          ``"tpinfer-demos/2"`` (optional)
 ==================  ==============  =================================================
 
 Format ``tpinfer-demos/1`` (before the task instance) stored the instance's
 fields as keys of ``meta_json``; such files still load, and
-:func:`scenarios.instance.instance_of` converts their meta when a task
+:func:`scenarios.layout.instance.instance_of` converts their meta when a task
 replays them.
 
 DESIGN.md fixes T = 200 and D = 3 for the simulator's files; the loader accepts
@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from scenarios.layout.instance import InstanceError, TaskInstance
 from tpinfer import DataFileError, Demonstration, Frame, TPInferError
 
 #: Value of the optional ``format`` entry written by :func:`save_demos`.
@@ -126,20 +127,16 @@ def save_demos(path: str | Path, demos: Sequence[Demonstration]) -> Path:
 
 
 def _instance_dict(inst: Any, i: int) -> dict[str, Any]:
-    from scenarios.layout.instance import TaskInstance
-
     if isinstance(inst, TaskInstance):
         return inst.to_dict()
     if isinstance(inst, dict):
         return inst
     raise DataFileError(f"save_demos: meta['instance'] of demonstration {i} is a {type(inst).__name__}, "
-                        "not a scenarios.instance.TaskInstance")
+                        "not a scenarios.layout.instance.TaskInstance")
 
 
 def _load_instance(z: dict[str, np.ndarray], i: int, where: str) -> Any:
     """The task instance of demonstration ``i`` of a file (None when the file stores none)."""
-    from scenarios.layout.instance import InstanceError, TaskInstance
-
     if "instance_json" not in z:
         return None
     text = str(z["instance_json"][i])
@@ -153,7 +150,7 @@ def _load_instance(z: dict[str, np.ndarray], i: int, where: str) -> Any:
         raise DataFileError(f"{where!r}: demonstration {i}: {exc}") from None
 
 
-def read_npz(path: str | Path, label: str | None = None, hint: str = "write it with scenarios.dataset.save_demos"
+def read_npz(path: str | Path, label: str | None = None, hint: str = "write it with scenarios.data.npz.save_demos"
              ) -> dict[str, np.ndarray]:
     """Every array of an npz file, read without pickles; a file that is not one is a one-line error.
 
@@ -208,7 +205,7 @@ def load_demos(path: str | Path) -> list[Demonstration]:
     missing = [k for k in REQUIRED_KEYS if k not in z]
     if missing:
         raise DataFileError(f"{where!r}: missing {', '.join(missing)} (has {', '.join(sorted(z)) or 'nothing'}); "
-                            "see scenarios.dataset for the schema")
+                            "see scenarios.data.npz for the schema")
     human, robot, gripper = z["human"], z["robot"], z["gripper"]
     for key in ("human", "robot", "gripper", "duration", "frames_A", "frames_b"):
         if not np.issubdtype(z[key].dtype, np.number):
@@ -235,7 +232,7 @@ def load_demos(path: str | Path) -> list[Demonstration]:
     fmt = str(z["format"]) if "format" in z else FORMAT
     if fmt not in FORMATS:
         raise DataFileError(f"{where!r}: format {fmt!r} is not one of {', '.join(FORMATS)}; "
-                            "upgrade tpinfer-sim or rewrite the file with scenarios.dataset.save_demos")
+                            "upgrade tpinfer-sim or rewrite the file with scenarios.data.npz.save_demos")
     out = []
     for i in range(N):
         meta: dict[str, Any] = {}

@@ -1,11 +1,11 @@
 """Demonstrations from data files: the ``--data`` source of ``run``, ``eval`` and ``validate``.
 
 Recorded and generated demonstrations enter the protocol through the same
-door, the npz data file (:mod:`scenarios.dataset`): ``tpinfer-sim demos``
+door, the npz data file (:mod:`scenarios.data.npz`): ``tpinfer-sim demos``
 writes one from the generator, ``tpinfer-sim import`` from motion-capture
 recordings. ``--data`` names a file or a folder of them (every ``*.npz``
 inside, in name order). Each demonstration must carry its task instance
-(:mod:`scenarios.instance`), which says which task, position and
+(:mod:`scenarios.layout.instance`), which says which task, position and
 demonstration number it is and how to replay it; the positions and
 demonstration numbers of an episode are those of the file.
 

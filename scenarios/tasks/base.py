@@ -336,7 +336,7 @@ class ViaPointTask(Task):
             scenarios.recordings.RecordingError: the recording lacks what the task needs (names what to add).
             scenarios.feasibility.UnreachableSetupError: the robot movement is out of the Jaco's reach.
         """
-        from scenarios.data.recordings import RecordingError, demonstration_from_recording
+        from scenarios.data import RecordingError, demonstration_from_recording
         from scenarios.layout.feasibility import check_reach
 
         if rec.task != self.name:

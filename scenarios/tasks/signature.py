@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from scenarios.data.recordings import RecordedObject, RecordingSpec
+from scenarios.data import RecordedObject, RecordingSpec
 from scenarios.generator import toolkit as D
 from scenarios.layout.instance import ObjectSpec, TaskInstance
 from scenarios.tasks.base import Predicate, ViaPointTask, demonstration, register
