@@ -86,6 +86,27 @@ def _vary_list(text: str) -> list[str]:
     return [f"{name.strip()}={v!r}" for v in nums]
 
 
+def _recommended() -> str:
+    from scenarios.methods import RECOMMENDED
+
+    return RECOMMENDED
+
+
+def _spec_list(text: str) -> list[str]:
+    """``"tp-auto(reg=1e-3, frame_fit='match'),promp"`` -> the method specs (commas inside parentheses kept)."""
+    from scenarios.methods import MethodSpecError, split_specs
+
+    try:
+        out = split_specs(text)
+    except MethodSpecError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    if not out:
+        raise argparse.ArgumentTypeError(f"expected a comma-separated list of methods, got {text!r}")
+    if len(out) > MAX_LIST_ITEMS:
+        raise argparse.ArgumentTypeError(f"{len(out)} methods; at most {MAX_LIST_ITEMS} are allowed")
+    return out
+
+
 def _str_list(text: str) -> list[str]:
     """``"a, b,c"`` -> ["a", "b", "c"] (at most :data:`MAX_LIST_ITEMS` items)."""
     out = [p.strip() for p in text.split(",") if p.strip()]
@@ -165,18 +186,21 @@ def _check_video(path: str | None) -> str | None:
 
 # ---------------------------------------------------------------- commands
 def _cmd_run(args: argparse.Namespace) -> int:
-    from scenarios.episode import protocol as protocol
+    from scenarios import episode as protocol
     from scenarios.methods import check_method
 
     task = protocol.resolve_task(args.task, args.setups)
     protocol.check_episode(task, args.position, args.demo, args.protocol, args.data)
-    check_method(args.method)
+    method = check_method(args.method)
     from scenarios import sweep
     from scenarios.episode.record import EpisodeRecord
 
     observe = protocol.check_observe(args.observe, args.replan_hz)
-    spec = sweep.EpisodeSpec(task.name, args.position, args.demo, args.protocol, args.method, args.seed,
-                             data=args.data, setups=args.setups, observe=observe, replan_hz=args.replan_hz)
+    spec = protocol.EpisodeSpec(task.name, args.position, args.demo, args.protocol, method, args.seed,
+                                data=args.data, setups=args.setups, observe=observe, replan_hz=args.replan_hz)
+    if args.setups is not None and args.data is None:
+        needed = range(1, task.n_positions + 1) if args.protocol == "test3" else [args.position]
+        protocol.check_layouts(task, needed, args.seed)
     out = sweep.run_isolated_episode(spec, video=_check_video(args.video), timeout=args.episode_timeout)
     res = EpisodeRecord.from_json(out)
     _print_episode(res, args.json)
@@ -214,7 +238,7 @@ def load_trajectory(path: str) -> tuple[Any, Any]:
 
 
 def _cmd_execute(args: argparse.Namespace) -> int:
-    from scenarios.episode import protocol as protocol
+    from scenarios import episode as protocol
 
     task = protocol.resolve_task(args.task)
     protocol.check_episode(task, args.position, args.demo, "test1")
@@ -236,8 +260,8 @@ def _out_npz(path: str) -> Path:
 
 
 def _cmd_demos(args: argparse.Namespace) -> int:
+    from scenarios import episode as protocol
     from scenarios.data import npz as dataset
-    from scenarios.episode import protocol as protocol
 
     task = protocol.resolve_task(args.task)
     out = _out_npz(args.out)
@@ -253,9 +277,9 @@ def _cmd_demos(args: argparse.Namespace) -> int:
 
 def _cmd_import(args: argparse.Namespace) -> int:
     """``tpinfer-sim import TASK FILE... --mapping MAP --out DATA.npz`` (docs/recordings.md)."""
+    from scenarios import episode as protocol
     from scenarios.data import npz as dataset
     from scenarios.data.importer import import_recordings, load_mapping
-    from scenarios.episode import protocol as protocol
 
     task = protocol.resolve_task(args.task)
     out = _out_npz(args.out)
@@ -356,6 +380,25 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_methods(args: argparse.Namespace) -> int:
+    """``tpinfer-sim methods [--json]``: the built-in presets by group, one line each."""
+    from scenarios.methods import GROUPS, REGISTRY, describe
+
+    if args.json:
+        print(json.dumps([describe(name) for name in REGISTRY], sort_keys=True))
+        return 0
+    titles = {"method": "methods", "baseline": "baselines", "ceiling": "ceilings (upper bounds, not methods)"}
+    width = max(len(n) for n in REGISTRY) + len(" (recommended)")
+    for group in GROUPS:
+        print(f"{titles[group]}:")
+        for p in (p for p in REGISTRY.values() if p.group == group):
+            name = p.name + (" (recommended)" if p.recommended else "")
+            print(f"  {name:<{width}}  {p.help}")
+    print("\nGive options as NAME(key=value, ...), e.g. tp-auto(frame_fit='match'); your own method as "
+          "module:Class or path/file.py:Class (examples/my_method.py). --json lists every parameter.")
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from scenarios.bench import run_bench
 
@@ -373,7 +416,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise UsageError("view needs a display (DISPLAY or WAYLAND_DISPLAY is not set); "
                          "on a headless machine use `tpinfer-sim run TASK --video FILE.mp4` instead")
-    from scenarios.episode import protocol as protocol
+    from scenarios import episode as protocol
     from scenarios.methods import check_method
 
     task = protocol.resolve_task(args.task)
@@ -394,7 +437,7 @@ def view_episode(task: Any, position: int, demo: int, method: str, protocol_name
     """
     import mujoco.viewer
 
-    from scenarios.episode import protocol as protocol
+    from scenarios import episode as protocol
 
     if not speed > 0:
         raise UsageError(f"--speed must be positive, got {speed}")
@@ -428,10 +471,11 @@ def _tasks_help() -> str:
 
 
 def _methods_help() -> str:
-    """Every built-in method with its help line, from the method registry (``%`` escaped for argparse)."""
-    from scenarios.methods import method_help
+    """How to name a method (``tpinfer-sim methods`` lists the presets)."""
+    from scenarios.methods import RECOMMENDED
 
-    return method_help().replace("%", "%%")
+    return (f"a method spec NAME or NAME(key=value, ...): a built-in preset (tpinfer-sim methods lists them; "
+            f"recommended: {RECOMMENDED}) or your own module:Class / path/file.py:Class")
 
 
 def _episode_args(p: argparse.ArgumentParser, *, method: bool = True) -> None:
@@ -439,9 +483,7 @@ def _episode_args(p: argparse.ArgumentParser, *, method: bool = True) -> None:
     p.add_argument("--position", type=int, default=1, help="setup number, from 1 (default 1)")
     p.add_argument("--demo", type=int, default=1, help="test demonstration number, from 1 (default 1)")
     if method:
-        p.add_argument("--method", default="tp",
-                       help=f"a built-in method ({_methods_help()}) or module:Class / path/file.py:Class "
-                            "(default tp)")
+        p.add_argument("--method", default=_recommended(), help=f"{_methods_help()} (default {_recommended()})")
         p.add_argument("--protocol", choices=("test1", "test2", "test3"), default="test2",
                        help="test1: fit on all nine; test2: leave the test demonstration out (default); "
                             "test3: leave its position out (fit on every other position)")
@@ -478,9 +520,8 @@ def _eval_parser(sub: Any) -> None:
     """The ``eval`` subcommand's arguments."""
     p = sub.add_parser("eval", help="a sweep over tasks, positions, demos, protocols and methods, with a report")
     p.add_argument("--tasks", type=_str_list, default=None, help="comma-separated tasks (default all)")
-    p.add_argument("--methods", type=_str_list, default=["tp", "promp"],
-                   help=f"comma-separated built-in methods ({_methods_help()}) or module:Class / "
-                        "path/file.py:Class (default tp,promp)")
+    p.add_argument("--methods", type=_spec_list, default=[_recommended()],
+                   help=f"comma-separated method specs: {_methods_help()} (default {_recommended()})")
     p.add_argument("--protocols", type=_str_list, default=["test1", "test2"],
                    help="test1, test2 (the thesis' tests, the default) and test3 (leave one position out)")
     p.add_argument("--positions", type=_int_list, default=None, help="e.g. 1,2 or 1-3 (default all)")
@@ -555,6 +596,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--shift-radii", type=float, default=1.5, help="shift of the shifted oracle in cup radii")
     p.add_argument("--json", action="store_true", help="print every outcome as one JSON object")
     p.set_defaults(func=_cmd_validate)
+
+    p = sub.add_parser("methods", help="the built-in methods, baselines and ceilings, a line each")
+    p.add_argument("--json", action="store_true", help="one JSON list: name, group, recommended, help, params")
+    p.set_defaults(func=_cmd_methods)
 
     p = sub.add_parser("bench", help="speed figures of the methods and the simulator")
     p.add_argument("--json", action="store_true", help="print one JSON object")

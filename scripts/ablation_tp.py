@@ -59,7 +59,7 @@ def run_unit(args: tuple[str, int, int]) -> tuple[list[tuple], list[tuple]]:
     """All configurations on one (task, seed, position): error rows and chosen-λ rows."""
     from threadpoolctl import threadpool_limits
 
-    from scenarios.episode import protocol as protocol
+    from scenarios import episode as protocol
     from scenarios.tasks import get_task
     from tpinfer import TPInference
     from tpinfer.metrics import task_point_error

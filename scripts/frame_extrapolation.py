@@ -19,7 +19,7 @@ import argparse
 import json
 from collections import Counter
 
-from scenarios.episode.protocol import episode_split, resolve_task
+from scenarios.episode import episode_split, resolve_task
 from scenarios.report import extrapolation, extrapolation_lines
 from tpinfer.frame_relations import frame_relations
 

@@ -17,7 +17,7 @@ import argparse
 
 import numpy as np
 
-from scenarios.episode import protocol as P
+from scenarios import episode as P
 from scenarios.methods import make_method
 from scenarios.tasks import get_task
 

@@ -19,7 +19,7 @@ import argparse
 
 import numpy as np
 
-from scenarios.episode import protocol as P
+from scenarios import episode as P
 from scenarios.episode.online import human_prefix
 from scenarios.methods import PARTIAL_RATE_HZ, make_method
 from scenarios.tasks import get_task

@@ -90,7 +90,7 @@ def main() -> None:
         print(f"  observed {f:.0%}: {np.median(e):.3f} / {np.quantile(e, 0.9):.3f}")
 
     if args.tasks:
-        from scenarios.episode.protocol import demonstrations, split
+        from scenarios.episode import demonstrations, split
 
         rows = {k: [] for k in ("mean", "promp K=1", "dmp-ip")}
         names = ("cuppile", "tower", "drink", "signature")

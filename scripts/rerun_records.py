@@ -24,7 +24,7 @@ import sys
 
 import numpy as np
 
-from scenarios.episode.protocol import run_episode
+from scenarios.episode import run_episode
 
 
 def sample(path: str, per: int, rng: np.random.Generator, methods: list[str] | None = None) -> list[dict]:

@@ -24,7 +24,7 @@ import argparse
 
 import numpy as np
 
-from scenarios.episode import protocol as protocol
+from scenarios import episode as protocol
 from scenarios.methods import make_method
 from scenarios.tasks import get_task
 

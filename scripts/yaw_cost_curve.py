@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from scenarios.episode import protocol as P
+from scenarios import episode as P
 from scenarios.methods import make_method
 from scenarios.tasks import get_task
 from tpinfer.tp_partial import yaw_cost_curve

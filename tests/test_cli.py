@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from test_protocol import DESIGN_KEYS, fake_physics, fake_task  # noqa: F401  (fixtures)
 
+from scenarios import episode as protocol
 from scenarios.cli import main
-from scenarios.episode import protocol as protocol
 
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.usefixtures("fake_task")

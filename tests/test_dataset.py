@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from scenarios.data.npz import REQUIRED_KEYS, load_demos, save_demos
-from scenarios.episode.protocol import generate_task_demos
+from scenarios.episode import generate_task_demos
 from scenarios.tasks import get_task
 from tpinfer import DataFileError, Demonstration, Frame
 
@@ -128,7 +128,7 @@ def test_a_zip_with_a_bad_member_is_corrupt(tmp_path, tower_demos):
 
 
 def test_generate_task_demos_is_the_evaluation_s_set():
-    from scenarios.episode import protocol as protocol
+    from scenarios import episode as protocol
 
     demos = generate_task_demos("drink", [2, 3], seed=4)
     ref = protocol.demonstrations("drink", 3, 4)

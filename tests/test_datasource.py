@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
+from scenarios import episode as protocol
 from scenarios.cli import main
 from scenarios.data import npz as dataset
-from scenarios.episode import protocol as protocol
 from scenarios.episode.record import TIMING_KEYS
 from scenarios.tasks import get_task
 from tpinfer import Demonstration, Frame

@@ -46,7 +46,7 @@ def test_bad_frame_fit_is_a_typed_error(bad):
 
 
 def test_registry_tp_ml_is_tp_em_alignment_with_the_likelihood():
-    from scenarios.episode.protocol import resolve_task
+    from scenarios.episode import resolve_task
     from scenarios.methods import make_method, method_entry
 
     tower, cuppile = resolve_task("tower"), resolve_task("cuppile")
@@ -61,12 +61,12 @@ def test_registry_tp_ml_is_tp_em_alignment_with_the_likelihood():
 def test_tp_ml_on_tower_infers_the_pair_frame_itself():
     """Tower, Test 2, one position: tp-ml's object frame is the pair's (a few mm), and so is the placement.
 
-    With a frame per cup (tp-em's configuration) the likelihood determines the three rigidly
-    linked frames only together: the object frame wanders by centimetres while the product
-    stays right, which is why Tower gives tp-ml the object frame alone.
+    With a frame per cup as well (Tower's two part frames, rigidly linked to the pair's) the likelihood
+    determines the three frames only together: the object frame wanders by centimetres while the
+    product stays right, which is why no built-in method puts a part frame in its models.
     """
-    from scenarios.episode import protocol as P
-    from scenarios.episode.protocol import resolve_task
+    from scenarios import episode as P
+    from scenarios.episode import resolve_task
     from scenarios.methods import make_method
     from tpinfer import metrics
 
@@ -78,10 +78,8 @@ def test_tp_ml_on_tower_infers_the_pair_frame_itself():
         pred = make_method("tp-ml", tower, 0).fit(train).predict(test, known)
         frame_err.append(np.linalg.norm(pred.frames["object"].b - test.frames["object"].b))
         task_err.append(metrics.task_point_error(pred.robot, test.robot, int(tower.task_point(test))))
-        em_options = tower.method_options("tp-em")
         with_cups = make_method("tp-ml", tower, 0)
-        with_cups.model.human_frames, with_cups.model.robot_frames = em_options["human_frames"], \
-            em_options["robot_frames"]
+        with_cups.model.set_params(human_frames=("human", "object", *tower.facts.parts()))
         pred = with_cups.fit(train).predict(test, known)
         cup_frames_err.append(np.linalg.norm(pred.frames["object"].b - test.frames["object"].b))
     assert max(frame_err) < 0.01 and np.median(task_err) < 0.006
@@ -95,8 +93,8 @@ def test_auto_fits_from_two_demonstrations():
 
 
 def _auto_on(task_name: str, position: int, k: int = 1):
-    from scenarios.episode import protocol as P
-    from scenarios.episode.protocol import resolve_task
+    from scenarios import episode as P
+    from scenarios.episode import resolve_task
     from scenarios.methods import make_method
 
     task = resolve_task(task_name)
@@ -175,8 +173,8 @@ def test_frames_score_chooses_a_smaller_lambda_on_tower_and_a_better_task_point(
     """Tower, dev seed 0, position 1: scored by the frame inference, λ falls to the grid's bottom (the
     held-out robot movement's RMSE, about 25 mm, hides the 1-2 mm frame errors that set λ's effect at the
     task point) and tp-ml's task-point error falls (measured, seeds 0-1: 2.4 -> 1.0 mm median)."""
-    from scenarios.episode import protocol as P
-    from scenarios.episode.protocol import resolve_task
+    from scenarios import episode as P
+    from scenarios.episode import resolve_task
     from scenarios.methods import make_method
     from tpinfer import metrics
     from tpinfer.tp_inference import FRAMES_REG_GRID
@@ -203,8 +201,8 @@ def test_frames_score_chooses_a_smaller_lambda_on_tower_and_a_better_task_point(
 def test_frames_score_holds_the_yaw_in_every_fold():
     """Cuppile's tp-auto holds the cup's yaw: in the leave-one-out both estimators then infer the same
     frame, so their scores agree and the match (the simpler) is kept."""
-    from scenarios.episode import protocol as P
-    from scenarios.episode.protocol import resolve_task
+    from scenarios import episode as P
+    from scenarios.episode import resolve_task
     from scenarios.methods import make_method
 
     cuppile = resolve_task("cuppile")

@@ -79,7 +79,7 @@ def test_cuppile_round_cup_yaw_held_removes_the_dip_the_free_likelihood_makes():
     """Cuppile, Test 2, seed 0, position 4, demonstration 6: tp-ml's free yaw of the round cup turns the
     robot model's Gaussians and its transfer dips 7.6 cm below the demonstration's lowest point; with
     the yaw held the dip is under 1 cm."""
-    from scenarios.episode import protocol as P
+    from scenarios import episode as P
     from scenarios.methods import make_method
     from scenarios.tasks import get_task
 
@@ -95,15 +95,18 @@ def test_cuppile_round_cup_yaw_held_removes_the_dip_the_free_likelihood_makes():
     assert dips[0] > 0.05 and dips[1] < 0.01, dips
 
 
-def test_cuppile_holds_the_cup_yaw_for_tp_auto_only():
-    """tp-auto holds the round cup's yaw on Cuppile; tp-em and tp-ml (whose stored records are of the free
-    fit) do not, and no other task holds a yaw."""
-    from scenarios.episode.protocol import resolve_task
+def test_every_yaw_only_tp_method_holds_a_yaw_symmetric_objects_yaw():
+    """The round cups of Cuppile and Drink are yaw-symmetric objects (a task fact): every TP method with
+    yaw-only frames holds their yaw, the 3-D thesis method cannot; Tower and Signature hold none."""
+    from scenarios.episode import resolve_task
     from scenarios.methods import make_method
 
-    cuppile = resolve_task("cuppile")
-    assert make_method("tp-auto", cuppile).model.held_yaw == {"object": "human"}
-    for name in ("tp-em", "tp-ml"):
-        assert make_method(name, cuppile).model.held_yaw is None
-    for task in ("tower", "drink", "signature"):
+    for task in ("cuppile", "drink"):
+        t = resolve_task(task)
+        assert t.facts.yaw_symmetric() == {"object": "human"}
+        for name in ("tp-auto-rec", "tp-auto", "tp-em", "tp-ml", "tp-planar"):
+            assert make_method(name, t).model.held_yaw == {"object": "human"}, (task, name)
+        assert make_method("tp", t).model.held_yaw is None
+    for task in ("tower", "signature"):
         assert make_method("tp-auto", resolve_task(task)).model.held_yaw is None
+    assert make_method("tp-auto(held_yaw=None)", resolve_task("cuppile")).model.held_yaw is None  # a spec wins

@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
+from scenarios import episode as protocol
 from scenarios.data import npz as dataset
-from scenarios.episode import protocol as protocol
 from scenarios.layout.instance import CarrySpan, InstanceError, ObjectSpec, TaskInstance, instance_of
 from scenarios.tasks import get_task
 from scenarios.tasks.cuppile import Cuppile

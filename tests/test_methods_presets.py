@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from scenarios.episode.protocol import generate_task_demos
+from scenarios.episode import generate_task_demos, known_frames
 from scenarios.methods import check_method, make_method, method_entry, method_names
 from scenarios.tasks import get_task
 from tpinfer.metrics import task_point_error
@@ -25,7 +25,7 @@ def test_tp_planar_beats_the_thesis_setting_on_held_out_cup_placements():
     errors = {"tp": [], "tp-planar": []}
     for k, test in enumerate(demos):
         train = [d for i, d in enumerate(demos) if i != k]
-        known = {"human": test.frames["human"], "robot": test.frames["robot"]}
+        known = known_frames(task, test)
         for name in errors:
             pred = make_method(name, task=task).fit(train).predict(test, known)
             errors[name].append(task_point_error(pred.robot, test.robot, task.task_point(test)))

@@ -47,6 +47,19 @@ class WantsFrames:
         return Prediction(np.zeros((len(human), 3)) + 0.5, np.zeros((len(human), 3, 3)))
 
 
+class Scaled(ArrayOnly):
+    def __init__(self, factor=1.0):
+        self.factor = factor
+
+
+class TakesFacts(ArrayOnly):
+    seen = None
+
+    def fit(self, demos, facts=None):
+        TakesFacts.seen = facts
+        return super().fit(demos)
+
+
 class NoPredict:
     def fit(self, demos):
         return self
@@ -66,30 +79,64 @@ def test_builtin_names_resolve():
     for name in methods.BUILTIN_METHODS:
         assert check_method(name) == name
         entry = methods.method_entry(name)
-        assert entry.help and entry.color and callable(entry.factory)
+        assert entry.help and entry.color and entry.group in methods.GROUPS
+        assert isinstance(entry.estimator_class(), type)
+    assert [n for n, p in methods.REGISTRY.items() if p.recommended] == [methods.RECOMMENDED]
+    assert methods.REGISTRY[methods.RECOMMENDED].group == "method"
+    assert set(methods.method_names("ceiling")) == {"oracle", "tp-planar-true"}
 
 
-def test_a_new_builtin_method_is_one_registration(monkeypatch):
-    """One register_method call: the CLI help, check/make_method and the report colours all see it."""
+def test_a_new_builtin_method_is_one_registration(monkeypatch, capsys):
+    """One register_method call: tpinfer-sim methods, check/make_method and the report colours all see it."""
     from scenarios import report
-    from scenarios.cli import build_parser
-
-    monkeypatch.setattr(methods, "REGISTRY", dict(methods.REGISTRY))
-    methods.register_method("nearest", lambda task, seed: ArrayOnly(), help="the nearest demo", color="tab:pink")
-    assert check_method("nearest") == "nearest" and isinstance(make_method("nearest").model, ArrayOnly)
-    assert "nearest: the nearest demo" in build_parser()._subparsers._group_actions[0].choices["run"].format_help()
-    assert report.method_color("nearest") == "tab:pink" and report.method_color("someone:Else") == "tab:red"
-
-
-def test_run_and_eval_help_list_every_builtin_method(capsys):
     from scenarios.cli import main
 
+    monkeypatch.setitem(methods.REGISTRY, "nearest", None)  # so that the entry is removed after the test
+    methods.register_method("nearest", "test_methods_registry:ArrayOnly", group="baseline",
+                            help="the nearest demo", color="xkcd:teal")
+    assert check_method("nearest") == "nearest" and isinstance(make_method("nearest").model, ArrayOnly)
+    assert main(["methods"]) == 0
+    assert "nearest" in capsys.readouterr().out
+    assert report.method_color("nearest") == "xkcd:teal" and report.method_color("someone:Else") == "tab:red"
+
+
+def test_methods_lists_the_groups_and_the_help_does_not_repeat_them(capsys):
+    import json
+
+    from scenarios.cli import main
+
+    assert main(["methods", "--json"]) == 0
+    listed = json.loads(capsys.readouterr().out)
+    assert [m["name"] for m in listed] == list(methods.BUILTIN_METHODS)
+    assert {m["group"] for m in listed} == set(methods.GROUPS)
+    assert [m["name"] for m in listed if m["recommended"]] == [methods.RECOMMENDED]
+    rec = next(m for m in listed if m["recommended"])
+    assert rec["params"]["unseen_relations"] == "reconcile" and "human_frames" in rec["params"]
+    assert main(["methods"]) == 0
+    text = capsys.readouterr().out
+    assert all(name in text for name in methods.BUILTIN_METHODS) and "(recommended)" in text
     for cmd in ("run", "eval"):
         with pytest.raises(SystemExit):
             main([cmd, "--help"])
-        text = "".join(capsys.readouterr().out.split())  # argparse wraps lines, also after a hyphen
-        for name in methods.BUILTIN_METHODS:
-            assert f"{name}:" in text, (cmd, name)
+        help_text = capsys.readouterr().out
+        assert "tpinfer-sim methods" in " ".join(help_text.split()) and "promp-mixture" not in help_text
+
+
+def test_a_spec_sets_the_estimators_parameters_and_the_record_says_so():
+    bound = make_method("tp-auto(frame_fit='match', reg=0.001, reg_score='movement')", FakeTask())
+    assert bound.name == "tp-auto(frame_fit='match', reg=0.001, reg_score='movement')"
+    assert bound.model.frame_fit == "match" and bound.model.reg == 0.001 and bound.params["reg"] == 0.001
+    assert check_method("tp-auto( reg = 1e-3 ,frame_fit='match', reg_score='movement')") == bound.name
+    with pytest.raises(TPInferError, match="has no parameter 'bogus'"):
+        check_method("tp-auto(bogus=1)")
+    with pytest.raises(TPInferError, match="by name"):
+        check_method("tp-auto(1)")
+    with pytest.raises(TPInferError, match="literal"):
+        check_method("tp-auto(reg=foo)")
+    assert methods.split_specs("tp-auto(reg=1e-3, frame_fit='match'),promp") == \
+        ["tp-auto(reg=1e-3, frame_fit='match')", "promp"]
+    user = make_method("test_methods_registry:Scaled(factor=2.0)")
+    assert user.model.factor == 2.0 and user.name == "test_methods_registry:Scaled(factor=2.0)"
 
 
 def test_unknown_and_broken_user_methods_raise_typed_errors():
@@ -145,9 +192,14 @@ def test_other_lengths_are_resampled(demos):
 
 def test_tp_gets_the_task_frames(demos):
     m = make_method("tp", FakeTask())
-    assert tuple(m.model.human_frames) == FakeTask.human_frames
+    assert tuple(m.model.human_frames) == ("human", "object") and tuple(m.model.robot_frames) == ("robot", "object")
     p = m.fit(demos).predict(demos[0], {"human": demos[0].frames["human"], "robot": demos[0].frames["robot"]})
     assert p.robot.shape == (200, 3) and "object" in p.frames
+
+
+def test_a_user_fit_that_takes_facts_is_given_the_tasks_facts(demos):
+    make_method("test_methods_registry:TakesFacts", FakeTask()).fit(demos)
+    assert TakesFacts.seen == FakeTask.facts
 
 
 def test_example_method_by_file_and_by_module(demos, monkeypatch):
@@ -161,7 +213,7 @@ def test_example_method_by_file_and_by_module(demos, monkeypatch):
 
 
 def test_the_true_frame_ceiling_is_given_every_true_frame():
-    from scenarios.episode import protocol as protocol
+    from scenarios import episode as protocol
     from scenarios.tasks import get_task
 
     task = get_task("cuppile")

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from scenarios import episode as protocol
 from scenarios import sweep
 from scenarios.episode import online as online
-from scenarios.episode import protocol as protocol
 from scenarios.episode.record import TIMING_KEYS
 from scenarios.methods import PARTIAL_RATE_HZ, PartialObservationError, make_method
 from tpinfer import TPInferError

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from scenarios import episode as protocol
 from scenarios.episode import online as online
-from scenarios.episode import protocol as protocol
 from tpinfer import InteractionProMP
 from tpinfer.errors import TPInferError
 from tpinfer.phase import dtw_prefix_costs, dtw_prefix_costs_with_velocity

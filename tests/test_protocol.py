@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import scenarios.episode.execute
-from scenarios.episode import protocol as protocol
+from scenarios import episode as protocol
 from scenarios.tasks.base import _REGISTRY, Task
 from sim.types import EpisodeResult, HumanReplay, RobotPlan, SceneSpec
 from tpinfer import Demonstration, Frame
@@ -77,9 +77,9 @@ def fake_task(monkeypatch):
 pytestmark = pytest.mark.usefixtures("fake_task")
 
 
-def fake_execute(task, demo, robot, gripper, seed=0, video=None, **kw):
+def fake_execute(task, demo, plan, video=None, observers=(), **kw):
     """Physics stand-in: the cup stays on when the final point is within 2 cm of the true one."""
-    robot = np.asarray(robot)
+    robot = np.asarray(plan.points)
     if np.linalg.norm(robot[-1, :2]) > 1.2:
         from tpinfer import ParameterError
 
@@ -92,12 +92,12 @@ def fake_execute(task, demo, robot, gripper, seed=0, video=None, **kw):
     return EpisodeResult(predicates={"on_top": ok, "upright": True}, success=ok, failure=None,
                          ee_trajectory=robot + 0.001, ee_times=np.linspace(0, 2.5, len(robot)),
                          sim_time_s=3.5, wall_time_s=0.01, physics_steps=1750, warnings=0,
-                         info={"seed": seed})
+                         info={})
 
 
 @pytest.fixture
 def fake_physics(monkeypatch, fake_task):
-    monkeypatch.setattr(scenarios.episode.execute, "execute_trajectory", fake_execute)
+    monkeypatch.setattr(scenarios.episode.execute, "execute_with_video", fake_execute)
 
 
 DESIGN_KEYS = {"task", "position", "demo", "method", "protocol", "seed", "success", "predicates",

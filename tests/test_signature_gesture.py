@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from scenarios.episode import protocol as protocol
+from scenarios import episode as protocol
 from scenarios.generator import toolkit as D
 from scenarios.layout.instance import instance_of
 from scenarios.methods import make_method

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from scenarios import episode as protocol
 from scenarios import sweep
-from scenarios.episode import protocol as protocol
 from scenarios.sweep import EpisodeSpec, load_results, plan_sweep, run_sweep
 
 HERE = Path(__file__).resolve().parent

@@ -20,8 +20,8 @@ pytest.importorskip("sim.episode")
 
 from pathlib import Path  # noqa: E402
 
+from scenarios.episode import generate_task_demos  # noqa: E402
 from scenarios.episode.execute import execute_trajectory  # noqa: E402
-from scenarios.episode.protocol import generate_task_demos  # noqa: E402
 from scenarios.tasks import get_task, load_task_file, task_names  # noqa: E402
 
 pytestmark = pytest.mark.slow

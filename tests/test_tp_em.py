@@ -162,18 +162,21 @@ def test_bad_em_parameters(kw):
         TPInferenceEM(**kw).fit([demo(rng) for _ in range(3)])
 
 
-def test_registry_tp_em_on_tower_uses_a_frame_per_cup():
-    from scenarios.episode.protocol import resolve_task
+def test_registry_tp_methods_read_the_task_facts_the_same_way():
+    """Every TP preset gets its frames from the task's facts by one rule: the human model sees the movement from
+    the human's seat and the object frames (no part frame), the robot model from the robot's seat, its known
+    start frame (its own cup) and the object frames."""
+    from scenarios.episode import resolve_task
     from scenarios.methods import make_method, method_entry
 
-    tower, cuppile = resolve_task("tower"), resolve_task("cuppile")
+    tower, drink = resolve_task("tower"), resolve_task("drink")
     em = make_method("tp-em", tower).model
     assert isinstance(em, TPInferenceEM) and em.planar_axis == "z" and em.reg == "auto"
-    assert set(em.human_frames) == {"human", "object", "cup1", "cup2"}
-    assert tuple(em.robot_frames) == ("robot", "robot_cup", "object")  # the cup frames in the human model only
-    assert tuple(make_method("tp-planar", tower).model.human_frames) == ("human", "object")
-    assert tuple(make_method("tp", tower).model.human_frames) == ("human", "object")
-    assert tuple(make_method("tp-em", cuppile).model.human_frames) == tuple(cuppile.human_frames)
+    for name in ("tp", "tp-planar", "tp-em", "tp-ml", "tp-auto", "tp-auto-rec"):
+        model = make_method(name, tower).model
+        assert tuple(model.human_frames) == ("human", "object"), name
+        assert tuple(model.robot_frames) == ("robot", "robot_cup", "object"), name
+        assert tuple(make_method(name, drink).model.robot_frames) == ("robot", "object"), name
     assert method_entry("tp-em").color == "tab:brown" and "EM" in method_entry("tp-em").help
 
 
@@ -181,8 +184,8 @@ def test_tower_cup_frames_in_the_robot_model_outvote_the_robot_cup_at_the_grasp(
     """Test 3 with the robot's cup moved between setups (seed 0, position 2): with the three rigidly
     linked cup frames in tp-em's robot model the product pulls the grasp away from ``robot_cup``
     (median 2.4 cm, the ``bridging`` failures of that position); with the pair's frame alone it stays
-    near the cup (about 1.1 cm), as the registered configuration does."""
-    from scenarios.episode import protocol as P
+    near the cup (about 1.1 cm), as every preset does (no part frame in a model)."""
+    from scenarios import episode as P
     from scenarios.methods import make_method
 
     tower = P.resolve_task("tower", str(Path(__file__).parents[1] / "docs/results/varied_robot_cup_setups.json"))
@@ -191,10 +194,12 @@ def test_tower_cup_frames_in_the_robot_model_outvote_the_robot_cup_at_the_grasp(
         train, test = P.episode_split(tower, 2, k, "test3", 0)
         known = P.known_frames(tower, test)
         grasp = int(np.flatnonzero(np.diff(test.gripper) > 0.5)[0]) + 1
-        for out, robot_frames in ((registered, None), (with_cups, ("robot", "robot_cup", *tower.cup_frames))):
+        cups = tower.facts.parts()
+        for out, frames in ((registered, None), (with_cups, (("human", "object", *cups),
+                                                             ("robot", "robot_cup", "object", *cups)))):
             bound = make_method("tp-em", tower, 0)
-            if robot_frames is not None:
-                bound.model.robot_frames = robot_frames
+            if frames is not None:
+                bound.model.set_params(human_frames=frames[0], robot_frames=frames[1])
             pred = bound.fit(train).predict(test, known)
             out.append(np.linalg.norm(pred.robot[grasp] - test.robot[grasp]))
     assert np.median(registered) < 0.015 < 0.018 < np.median(with_cups), (registered, with_cups)

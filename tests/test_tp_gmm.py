@@ -254,13 +254,12 @@ def test_tp_gmm_is_registered_with_the_task_frames_and_yaw_only_inference():
     from scenarios.tasks.base import get_task
 
     entry = methods.method_entry("tp-gmm")
-    assert entry.help.startswith("TP-GMM + GMR (Calinon 2016)") and "K chosen in fit" in entry.help
+    assert entry.help.startswith("TP-GMM + GMR (Calinon 2016)") and "chosen in fit" in entry.help
     assert entry.color == "tab:pink"
     assert entry.color not in {e.color for n, e in methods.REGISTRY.items() if n != "tp-gmm"}
-    names = list(methods.REGISTRY)
-    assert names.index("tp-gmm") == names.index("tp-planar") + 1
+    assert entry.group == "method"
     task = get_task("cuppile")
     model = methods.make_method("tp-gmm", task, seed=5).model
     assert isinstance(model, TPGMM) and model.planar_axis == "z" and model.random_state == 5
-    assert tuple(model.human_frames) == tuple(task.human_frames)
-    assert tuple(model.robot_frames) == tuple(task.robot_frames)
+    assert tuple(model.human_frames) == ("human", "object")  # the task's facts, read as every TP method does
+    assert tuple(model.robot_frames) == ("robot", "robot_cup", "object")

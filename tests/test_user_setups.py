@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
+from scenarios import episode as protocol
 from scenarios.cli import main
-from scenarios.episode import protocol as protocol
 from scenarios.layout.feasibility import UnreachableSetupError
 from scenarios.layout.setups import SetupFileError, load_setups
 
@@ -38,7 +38,7 @@ def test_bad_setups_are_typed_errors_and_one_cli_line(tmp_path, capsys, content,
     path = tmp_path / "s.json"
     path.write_text(content)
     with pytest.raises(error, match=match):
-        protocol.resolve_task("cuppile", str(path))
+        protocol.check_layouts(protocol.resolve_task("cuppile", str(path)), [1], 0)
     assert main(["run", "cuppile", "--setups", str(path)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and match in err
@@ -50,7 +50,7 @@ def test_records_carry_frame_errors_of_inferred_frames_only(monkeypatch):
 
     import scenarios.episode.execute
 
-    monkeypatch.setattr(scenarios.episode.execute, "execute_trajectory", fake_execute)
+    monkeypatch.setattr(scenarios.episode.execute, "execute_with_video", fake_execute)
     tp = protocol.run_episode("signature", 1, 3, "tp-planar", "test2", 0)
     assert set(tp.frame_errors) == {"object"}  # the seats are given, not inferred
     assert 0.0 <= tp.frame_errors["object"]["position_m"] < 0.02 and abs(tp.frame_errors["object"]["yaw_deg"]) < 10

@@ -1,19 +1,50 @@
-"""Execution: play any robot trajectory in the physical scene of a demonstration.
+"""Execution: play a robot plan in the physical scene of a demonstration, and the record's physical fields.
 
 The one place where a task's typed description of a demonstration becomes a
 simulator call: the task's scene, human replay, robot plan and predicates go
 to :func:`sim.episode.execute_plan`, optionally with a video observer. The
-protocol (:func:`scenarios.protocol.simulate`), ``tpinfer-sim execute`` and
-the validity checks all run episodes through :func:`execute_trajectory`.
+pipeline, ``tpinfer-sim execute`` and the validity checks all run episodes
+through :func:`execute_trajectory` or :func:`execute_with_video`.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
+from typing import Any
+
 import numpy as np
 
+from scenarios.episode.score import tracking_rmse
+from sim.episode import execute_plan
+from sim.types import EpisodeResult, RobotPlan
+from tpinfer import Demonstration
 
-def execute_trajectory(task, demo, robot, gripper, seed: int = 0, video: str | None = None,
-                       *, settle_s: float = 1.0, compensate_in_hand: bool = False, observers=()):
+#: The predicate every protocol episode adds to its task's (``sim.safety.PREDICATE``).
+SAFETY_PREDICATE = "no_contact_with_human"
+
+
+def execute_with_video(task: Any, demo: Demonstration, plan: RobotPlan, video: str | None, observers=(),
+                       **kwargs: Any) -> EpisodeResult:
+    """:func:`sim.episode.execute_plan` of ``plan`` in ``demo``'s scene, rendered into ``video`` when given
+    (the planned path drawn in); ``kwargs`` go to ``execute_plan`` (``settle_s``, ``robot_start_s``)."""
+    observers = list(observers)
+    video_obs = None
+    if video is not None:
+        from sim.render import VideoObserver  # rendering: only when a video is asked for
+
+        video_obs = VideoObserver(video, polylines={"planned": np.asarray(plan.points)})
+        observers.append((video_obs, video_obs.hz))
+    try:
+        return execute_plan(task.scene(demo), human=task.human_replay(demo), plan=plan,
+                            predicates=task.predicates(demo), observers=tuple(observers), **kwargs)
+    finally:
+        if video_obs is not None:
+            video_obs.close()
+
+
+def execute_trajectory(task: Any, demo: Demonstration, robot: np.ndarray, gripper: np.ndarray, seed: int = 0,
+                       video: str | None = None, *, settle_s: float = 1.0, compensate_in_hand: bool = False,
+                       observers=()) -> EpisodeResult:
     """Play a (T, 3) robot trajectory and (T,) gripper schedule in the scene of ``demo``.
 
     The scene holds the demonstration's objects at their start poses, the
@@ -33,35 +64,61 @@ def execute_trajectory(task, demo, robot, gripper, seed: int = 0, video: str | N
         compensate_in_hand: declared controller option (see sim.types.RobotPlan).
         observers: extra ``(callback(episode), rate_hz)`` pairs called while the
             episode runs (the interactive viewer of ``tpinfer-sim view``).
-
-    Returns:
-        sim.types.EpisodeResult.
     """
     plan = task.robot_plan(robot, gripper, demo)
     if compensate_in_hand:
-        from dataclasses import replace
-
         plan = replace(plan, compensate_in_hand=True)
     res = execute_with_video(task, demo, plan, video, observers, settle_s=settle_s)
     res.info.setdefault("seed", int(seed))
     return res
 
 
-def execute_with_video(task, demo, plan, video: str | None, observers=(), **kwargs):
-    """:func:`sim.episode.execute_plan` of ``plan`` in ``demo``'s scene, rendered into ``video`` when given
-    (the planned path drawn in); ``kwargs`` go to ``execute_plan`` (``settle_s``, ``robot_start_s``)."""
-    from sim.episode import execute_plan
+def physical_fields(ep: EpisodeResult, demo: Demonstration, plan: RobotPlan, video: str | None) -> dict[str, Any]:
+    """The physical fields of a record from an executed ``plan``: ``success``, ``predicates`` (with the safety
+    predicate), ``failure``, ``sim_time_s``, ``warnings``, ``physics_steps``, ``tracking_rmse_m``, ``video`` and
+    the fluency of :func:`fluency_fields`."""
+    preds = {str(k): bool(v) for k, v in dict(ep.predicates).items()}
+    info = dict(getattr(ep, "info", {}) or {})
+    if "human_contact_s" in info:  # the episode measured the human-robot distance (sim.safety)
+        preds[SAFETY_PREDICATE] = info["human_contact_s"] is None
+    return {
+        "success": bool(ep.success) and ep.failure is None and preds.get(SAFETY_PREDICATE, True),
+        "predicates": preds,
+        "failure": ep.failure,
+        "sim_time_s": float(ep.sim_time_s),
+        "warnings": int(ep.warnings),
+        "physics_steps": int(ep.physics_steps),
+        "tracking_rmse_m": tracking_rmse(np.asarray(plan.times, dtype=np.float64),
+                                         np.asarray(plan.points, dtype=np.float64), ep),
+        "video": video,
+        **fluency_fields(info, demo),
+    }
 
-    observers = list(observers)
-    video_obs = None
-    if video is not None:
-        from sim.render import VideoObserver
 
-        video_obs = VideoObserver(video, polylines={"planned": np.asarray(plan.points)})
-        observers.append((video_obs, video_obs.hz))
-    try:
-        return execute_plan(task.scene(demo), human=task.human_replay(demo), plan=plan,
-                            predicates=task.predicates(demo), observers=tuple(observers), **kwargs)
-    finally:
-        if video_obs is not None:
-            video_obs.close()
+def fluency_fields(info: dict[str, Any], demo: Demonstration) -> dict[str, float | None]:
+    """``robot_start_s``, ``completion_time_s``, ``human_idle_s`` and ``min_human_robot_distance_m``.
+
+    All times in [s] from the human's start (the episode's t = 0):
+    ``robot_start_s``: the robot's first move (its plan's first control step,
+    approach included); ``completion_time_s``: the end of the robot's plan (its
+    last target commanded: the task is done but for the final settle, which is
+    the same for every episode and not counted); ``human_idle_s``: how long the
+    human, done with his own movement (``demo.duration``, the withdrawal of the
+    hand not counted), waits for the task to be done: ``completion_time_s -
+    demo.duration`` (at ``observe`` = 1 this includes the robot's whole
+    movement). ``min_human_robot_distance_m``: the smallest distance between
+    robot and human geoms over the episode, in [m] (``sim.safety``, capped at 1 m).
+    None where the episode did not get that far.
+    """
+    start, end = info.get("robot_start_s"), info.get("robot_end_s")
+    dist = info.get("min_human_robot_distance_m")
+    idle = None if end is None or demo.duration is None else max(0.0, float(end) - float(demo.duration))
+    return {
+        "robot_start_s": None if start is None else float(start),
+        "completion_time_s": None if end is None else float(end),
+        "human_idle_s": idle,
+        "min_human_robot_distance_m": None if dist is None else float(dist),
+    }
+
+
+__all__ = ["SAFETY_PREDICATE", "execute_trajectory", "execute_with_video", "fluency_fields", "physical_fields"]

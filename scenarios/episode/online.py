@@ -43,6 +43,15 @@ from typing import Any
 
 import numpy as np
 
+from scenarios.episode import execute
+from scenarios.episode.execute import physical_fields
+from scenarios.episode.record import failure_reason
+from scenarios.episode.score import prediction_fields
+from scenarios.methods import PARTIAL_RATE_HZ, BoundMethod, PartialObservationError
+from scenarios.tasks.base import Task
+from sim.types import RobotPlan
+from tpinfer import Demonstration, Frame, Prediction, TPInferError
+
 #: Robot plan points within this of the human's path are in the shared workspace, in [m].
 SHARED_RADIUS_M = 0.25
 #: Time the robot keeps out of the shared workspace after the human's predicted withdrawal, in [s].
@@ -198,41 +207,22 @@ def replanned(plan: Any, t_obs: float, updates: list[tuple[float, np.ndarray, np
     return replace(plan, points=pts, gripper=grip)
 
 
-def _fit(t: Any, position: int, demo: int, method: str, protocol: str, seed: int, data: str | None):
-    """(train, test, fitted BoundMethod or None, fit seconds, failure) of one episode."""
-    from scenarios.episode import protocol as P
-    from scenarios.methods import check_method, make_method
-
-    P.check_episode(t, position, demo, protocol, data)
-    method = check_method(method)
-    train, test = P.episode_split(t, position, demo, protocol, seed, data)
-    bound = make_method(method, t, seed=P.episode_seed(seed, t.name, position, demo, protocol, method))
-    t0 = time.perf_counter()
-    try:
-        bound.fit(train)
-    except Exception as exc:
-        return train, test, None, None, _reason("method fit failed", exc)
-    return train, test, bound, time.perf_counter() - t0, None
-
-
-def _predict(bound: Any, t: Any, test: Any, t_obs: float, observe: float):
+def _predict(bound: BoundMethod, test: Demonstration, known: dict[str, Frame], t_obs: float, observe: float
+             ) -> tuple[Prediction | None, float | None, str | None]:
     """(prediction, seconds, failure) from the prefix observed by ``t_obs``."""
-    from scenarios.episode import protocol as P
-    from scenarios.methods import PARTIAL_RATE_HZ, PartialObservationError
-
     prefix = human_prefix(test, t_obs, PARTIAL_RATE_HZ)
     t0 = time.perf_counter()
     try:
-        pred = bound.predict_partial(test, prefix, P.known_frames(t, test, true_frames=bound.true_frames),
-                                     observe=observe)
+        pred = bound.predict_partial(test, prefix, known, observe=observe)
     except PartialObservationError as exc:
         return None, None, str(exc)
     except Exception as exc:
-        return None, None, _reason("method predict failed", exc)
+        return None, None, failure_reason("method predict failed", exc)
     return pred, time.perf_counter() - t0, None
 
 
-def _plan(t: Any, test: Any, train: list, pred: Any, t_obs: float, prefix_path: np.ndarray):
+def _plan(t: Task, test: Demonstration, train: list, pred: Prediction, t_obs: float, prefix_path: np.ndarray
+          ) -> tuple[RobotPlan, float]:
     """The first prediction's plan with its wait (:func:`hold_for_human`), and the wait [s]."""
     plan = t.robot_plan(pred.robot, pred.gripper, test)
     path = (pred.info or {}).get("human")
@@ -250,65 +240,44 @@ def _plan(t: Any, test: Any, train: list, pred: Any, t_obs: float, prefix_path: 
     return hold_for_predicted_hand(plan, hand_times, hand_points, t_obs, t_clear)
 
 
-def _updates(bound: Any, t: Any, test: Any, t_obs: float, observe: float, replan_hz: float | None):
+def _updates(bound: BoundMethod, test: Demonstration, known: dict[str, Frame], t_obs: float,
+             replan_hz: float | None) -> list[tuple[float, np.ndarray, np.ndarray]]:
     """Later predictions ``(t_k, robot (T, 3), gripper (T,))`` every ``1 / replan_hz`` s while the human moves."""
     out = []
     if not replan_hz:
         return out
     t_k = t_obs + 1.0 / replan_hz
     while t_k < float(test.duration) - 1e-9:
-        pred, _, failure = _predict(bound, t, test, t_k, t_k / float(test.duration))
+        pred, _, failure = _predict(bound, test, known, t_k, t_k / float(test.duration))
         if failure is None:
             out.append((t_k, pred.robot, pred.gripper))
         t_k += 1.0 / replan_hz
     return out
 
 
-def observe_episode(t: Any, position: int, demo: int, method: str, protocol: str, seed: int, observe: float,
-                    replan_hz: float | None = None, *, data: str | None = None, video: str | None = None,
-                    observers: tuple = ()) -> dict[str, Any]:
-    """The record fields of one online episode (module docstring); failures are fields, never exceptions."""
-    from scenarios.episode import protocol as P
-    from scenarios.methods import PARTIAL_RATE_HZ
-
-    train, test, bound, fit_s, failure = _fit(t, position, demo, method, protocol, seed, data)
-    if failure is not None:
-        return {"failure": failure}
+def online_fields(t: Task, bound: BoundMethod, train: list[Demonstration], test: Demonstration,
+                  known: dict[str, Frame], observe: float, replan_hz: float | None = None, *,
+                  video: str | None = None, observers: tuple = ()) -> dict[str, Any]:
+    """The record fields of one online episode of a fitted method (module docstring, steps 2-5); failures are
+    fields, never exceptions."""
     t_obs = observe * float(test.duration)
-    pred, predict_s, failure = _predict(bound, t, test, t_obs, observe)
-    out: dict[str, Any] = {"method_fit_s": fit_s, "method_predict_s": predict_s}
+    pred, predict_s, failure = _predict(bound, test, known, t_obs, observe)
+    out: dict[str, Any] = {"method_predict_s": predict_s}
     if failure is not None:
         return {**out, "failure": failure}
     phase = (pred.info or {}).get("phase")
-    known = P.known_frames(t, test, true_frames=bound.true_frames)
-    out.update(frame_errors=P.frame_errors(pred.frames, test, known), unseen_frame_relations=P.unseen_relations(pred),
-               **P.scores(t, test, pred.robot),
-               phase_estimate=None if phase is None else float(phase))
+    out.update(**prediction_fields(t, test, pred, known), phase_estimate=None if phase is None else float(phase))
     try:
         plan, hold = _plan(t, test, train, pred, t_obs, human_prefix(test, t_obs, PARTIAL_RATE_HZ))
-        updates = _updates(bound, t, test, t_obs, observe, replan_hz)
+        updates = _updates(bound, test, known, t_obs, replan_hz)
         plan = replanned(plan, t_obs, updates) if updates else plan
-    except P.TPInferError as exc:
-        return {**out, "success": False, "failure": _reason("planning failed", exc)}
+    except TPInferError as exc:
+        return {**out, "success": False, "failure": failure_reason("planning failed", exc)}
     out.update(robot_hold_s=hold, predictions=1 + len(updates))
-    return {**out, **_simulate_together(t, test, plan, t_obs, video, observers)}
-
-
-def _simulate_together(t: Any, test: Any, plan: Any, t_obs: float, video: str | None,
-                       observers: tuple) -> dict[str, Any]:
-    """Human and robot in one physical episode (the robot from ``t_obs``): the record's physical fields."""
-    from scenarios.episode import protocol as P
-    from scenarios.episode.execute import execute_with_video
-
-    res = execute_with_video(t, test, plan, video, observers, robot_start_s=t_obs)
-    return P.physical_fields(res, test, np.asarray(plan.times), np.asarray(plan.points), video)
-
-
-def _reason(what: str, exc: BaseException) -> str:
-    msg = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-    return f"{what}: {type(exc).__name__}{': ' + msg if msg else ''}"[:300]
+    res = execute.execute_with_video(t, test, plan, video, observers, robot_start_s=t_obs)
+    return {**out, **physical_fields(res, test, plan, video)}
 
 
 __all__ = ["BLEND_S", "SAFETY_MARGIN_S", "SHARED_RADIUS_M", "TIMING_SLACK_S", "WAIT_STEP_S", "hold_for_human",
-           "hold_for_predicted_hand", "human_prefix", "observe_episode", "predicted_hand", "predicted_human_end",
+           "hold_for_predicted_hand", "human_prefix", "online_fields", "predicted_hand", "predicted_human_end",
            "replanned"]

@@ -11,13 +11,16 @@ know are kept in :attr:`EpisodeRecord.extra` and written again).
 
 from __future__ import annotations
 
+import functools
 import math
+import subprocess
 from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from tpinfer import TPInferError
+from tpinfer import TPInferError, __version__
 
 #: Keys that are wall-clock measurements: the only ones that differ between two runs of one seed.
 TIMING_KEYS: frozenset[str] = frozenset({"wall_time_s", "method_fit_s", "method_predict_s"})
@@ -75,6 +78,9 @@ class EpisodeRecord:
             workspace (``--observe`` < 1; ``scenarios.online.hold_for_human``), in [s].
         phase_estimate: the method's estimate of the observed fraction (``--observe`` < 1), or None.
         predictions: how many predictions the robot's plan was made of (1, more with ``--replan-hz``).
+        method_params: the method's resolved estimator parameters (``get_params()``: the preset's, the spec's
+            and what it read of the task's facts); None where no method was built.
+        code_version: the version of the code that ran the episode (:func:`code_version`).
         extra: keys written by another version of the project, kept as they are.
     """
 
@@ -114,6 +120,8 @@ class EpisodeRecord:
     robot_hold_s: float | None = None
     phase_estimate: float | None = None
     predictions: int | None = None
+    method_params: dict[str, Any] | None = None
+    code_version: str | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -138,6 +146,8 @@ class EpisodeRecord:
         self.warnings, self.physics_steps = int(self.warnings), int(self.physics_steps)
         if self.failure is not None:
             self.failure = str(self.failure)
+        if self.method_params is not None:
+            self.method_params = jsonable(dict(self.method_params))
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -243,3 +253,28 @@ def jsonable(obj: Any) -> Any:
         return f if math.isfinite(f) else None
     return obj
 
+
+
+def failure_reason(what: str, exc: BaseException) -> str:
+    """A record's ``failure``: ``what`` and the exception's type and first line, at most 300 characters."""
+    try:
+        text = str(exc).strip()
+    except Exception:  # an exception whose __str__ fails is still a reason
+        text = ""
+    msg = text.splitlines()[0] if text else ""
+    return f"{what}: {type(exc).__name__}{': ' + msg if msg else ''}"[:300]
+
+
+@functools.cache
+def code_version() -> str:
+    """The version of the code: the package version, and the git commit when run from a checkout
+    (``0.1.0+g1a2b3c4d5e6f``, ``-dirty`` with uncommitted changes). Computed once per process."""
+    root = Path(__file__).resolve().parents[2]
+    if not (root / ".git").exists():
+        return __version__
+    try:
+        out = subprocess.run(["git", "-C", str(root), "describe", "--always", "--dirty", "--abbrev=12"],
+                             capture_output=True, text=True, timeout=10, check=True).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return __version__
+    return f"{__version__}+g{out}" if out else __version__

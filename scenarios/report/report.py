@@ -480,7 +480,7 @@ def plot_model(task: str, position: int, demo: int, protocol_name: str, methods:
     Four panels over normalised time: human x and y, robot x and y; the
     predictions carry a 2-sigma band where the method gives a covariance.
     """
-    from scenarios.episode import protocol as protocol
+    from scenarios import episode as protocol
 
     preds = {m: protocol.fit_and_predict(task, position, demo, m, protocol_name, seed) for m in methods}
     first = next(iter(preds.values()), None)
@@ -520,7 +520,7 @@ def plot_model(task: str, position: int, demo: int, protocol_name: str, methods:
 def plot_jerk(task: str, position: int, protocol_name: str, methods: Sequence[str], seed: int,
               path: Path) -> Path | None:
     """Jerk profiles per trajectory at one position: the demonstrations and each method (Fig 6.6)."""
-    from scenarios.episode import protocol as protocol
+    from scenarios import episode as protocol
 
     demos = protocol.demonstrations(task, position, seed)
     plt = _plt()

@@ -38,7 +38,7 @@ class ValidityJob:
 def jobs_for(tasks: Iterable[str], seed: int = 0, data: str | None = None, positions: Sequence[int] | None = None,
              demos: Sequence[int] | None = None, shift_radii: float = SHIFT_RADII) -> list[ValidityJob]:
     """Every demonstration of ``tasks`` (optionally only ``positions`` / ``demos``) as jobs."""
-    from scenarios.episode import protocol as protocol
+    from scenarios import episode as protocol
 
     out = []
     for name in tasks:
@@ -56,7 +56,7 @@ def check_one(job: ValidityJob) -> dict:
     """Oracle and shifted oracle of one demonstration -> a plain dict of the outcome."""
     from threadpoolctl import threadpool_limits
 
-    from scenarios.episode import protocol as protocol
+    from scenarios import episode as protocol
     from scenarios.episode.execute import execute_trajectory
     from scenarios.tasks import task_names
 

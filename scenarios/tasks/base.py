@@ -35,6 +35,7 @@ import numpy as np
 
 from scenarios.layout.instance import TaskInstance, instance_of
 from scenarios.layout.setups import CUP, DEFAULT_SETUPS
+from scenarios.tasks.facts import TaskFacts
 from sim.types import Carry, HumanReplay, RobotPlan, SceneSpec
 from tpinfer import Demonstration, NonFiniteError, ParameterError, ShapeError, TPInferError
 
@@ -104,15 +105,15 @@ class Task(ABC):
         name: CLI name (``"cuppile"``).
         n_positions: number of setups (positions), numbered from 1.
         n_demos: demonstrations per position (9 in the thesis).
-        human_frames: frames of the human model (thesis: human + object).
-        robot_frames: frames of the robot model (thesis: robot + object).
+        facts: what a method may know of the demonstrations' frames (:class:`scenarios.tasks.facts.TaskFacts`:
+            seats, objects, start frames, rigid parts, symmetries; which are known at prediction time).
+            A task states facts only, never a method's setting.
     """
 
     name: str = ""
     n_positions: int = 5
     n_demos: int = 9
-    human_frames: tuple[str, ...] = ("human", "object")
-    robot_frames: tuple[str, ...] = ("robot", "object")
+    facts: TaskFacts = TaskFacts.default()
 
     def __init__(self, **settings: Any) -> None:
         """A task, with class attributes overridden per instance (``Cuppile(n_demos=3, yaw_spread=0.0)``).
@@ -313,14 +314,13 @@ class ViaPointTask(Task):
     recording = None
 
     def recording_spec(self):
-        """:attr:`recording` with the task's inferred frames (those of its models but the seats and the
-        frames placed at objects), or None when the task cannot import recordings."""
+        """:attr:`recording` with the task's inferred frames (its object frames but those placed at recorded
+        objects), or None when the task cannot import recordings."""
         from dataclasses import replace
 
         if self.recording is None:
             return None
-        frames = tuple(f for f in dict.fromkeys((*self.human_frames, *self.robot_frames))
-                       if f not in ("human", "robot") and f not in dict(self.recording.object_frames))
+        frames = tuple(f for f in self.facts.objects() if f not in dict(self.recording.object_frames))
         return replace(self.recording, task=self.name, frames=frames)
 
     def from_recording(self, rec) -> Demonstration:

@@ -21,6 +21,7 @@ from scenarios.data import RecordedObject, RecordingSpec
 from scenarios.generator import toolkit as D
 from scenarios.layout.instance import CarrySpan, ObjectSpec, TaskInstance
 from scenarios.tasks.base import Predicate, ViaPointTask, demonstration, register
+from scenarios.tasks.facts import TaskFacts, obj, seat, start
 from sim.constants import GRIPPER_CLOSE_S, GRIPPER_OPEN_S, PREGRASP_HEIGHT
 from tpinfer import Demonstration, Frame
 
@@ -48,24 +49,11 @@ class Cuppile(ViaPointTask):
         task_point_event="robot_release",
         shift_events=("robot_lift", "robot_release", "end", "end"),
         min_after_task_point_s=GRIPPER_OPEN_S)
-    #: Frames known at prediction time: the seats and the robot's own cup (``robot_cup``, at its
-    #: spot with the robot seat's orientation), which differs between setups (Test 3).
-    known_frames = ("human", "robot", "robot_cup")
-    #: The TP methods whose robot model sees the movement from the robot's cup too (the reach and
-    #: grasp are fixed there, not in the seat frame, when the spot changes: Test 3).
-    robot_cup_methods: tuple[str, ...] = ("tp-em", "tp-ml", "tp-auto")
-    #: The TP methods that hold the round cup's yaw (``TPInference(held_yaw=...)``): the movement does
-    #: not show it (seeds 15-20, Test 2: every free-yaw failure had it 17-106 deg off; held 270/270).
-    #: Not tp-em and tp-ml, whose stored records are of the free fit.
-    held_yaw_methods: tuple[str, ...] = ("tp-auto",)
-
-    def method_options(self, name: str) -> dict:
-        """Constructor keywords of the built-in method ``name``: the robot model gets ``robot_cup``; the
-        cup's yaw held at the human seat's plus the training offset."""
-        opts: dict = {"robot_frames": ("robot", "robot_cup", "object")} if name in self.robot_cup_methods else {}
-        if name in self.held_yaw_methods:
-            opts["held_yaw"] = {"object": "human"}
-        return opts
+    #: The frames: the seats; the human's cup (a task parameter, round: its yaw is none and follows the
+    #: human seat's by the taped marks' convention, app. A); the robot's own cup, known where it stands (it
+    #: differs between layouts, Test 3).
+    facts = TaskFacts((seat("human"), seat("robot"), obj("object", yaw_symmetric=True, yaw_ref="human"),
+                       start("robot_cup", "robot")))
 
     def make_demo(self, setup: D.Setup, placement: D.Placement, k: int, rng: np.random.Generator,
                   var: D.Variability) -> Demonstration:

@@ -36,6 +36,7 @@ from scenarios.data import RecordedObject, RecordingSpec
 from scenarios.generator import toolkit as D
 from scenarios.layout.instance import CarrySpan, ObjectSpec, TaskInstance
 from scenarios.tasks.base import Predicate, ViaPointTask, demonstration, register
+from scenarios.tasks.facts import TaskFacts, obj, seat
 from sim.constants import GRIPPER_CLOSE_S, PREGRASP_HEIGHT
 from tpinfer import Demonstration
 
@@ -73,6 +74,9 @@ class Drink(ViaPointTask):
 
     name = "drink"
     yaw_spread = 0.35
+    #: The frames: the seats and the cup the human pours into (the task parameter; round: its yaw is none
+    #: and follows the human seat's by the convention of the object frame, module docstring).
+    facts = TaskFacts((seat("human"), seat("robot"), obj("object", yaw_symmetric=True, yaw_ref="human")))
     #: The open hand is pre-shaped to clear the cup by 1.2 cm (finger angle 0.65 rad instead of fully
     #: open: 8.5 cm, which sweeps in and lifts a cup missed by 4.5 cm along the fingers' closing line).
     open_aperture = D.CUP.radius + APERTURE_MARGIN

@@ -14,7 +14,7 @@ The stroke is a declared convention of this testbed, not the thesis: in §5.1.4
 the human only points, so the signature's orientation (the object frame's yaw,
 drawn independently of both agents' movements) could not be seen in the human
 movement, and a method's success would rest partly on the luck of the draw
-(measured: tp-planar's inferred yaw was off by 14-18 deg median, worse than the
+(measured: a yaw-only TP-inference's inferred yaw was off by 14-18 deg median, worse than the
 training-mean yaw). DESIGN.md ("What a verdict must satisfy") requires every
 task parameter that success depends on to be visible in what the method is
 given; with the stroke, the human movement carries both the spot (the
@@ -46,6 +46,7 @@ from scenarios.data import RecordedObject, RecordingSpec
 from scenarios.generator import toolkit as D
 from scenarios.layout.instance import ObjectSpec, TaskInstance
 from scenarios.tasks.base import Predicate, ViaPointTask, demonstration, register
+from scenarios.tasks.facts import TaskFacts, obj, seat
 from sim.constants import TRACE_MAX_TOL, TRACE_MEAN_TOL
 from tpinfer import Demonstration
 
@@ -118,6 +119,9 @@ class Signature(ViaPointTask):
     setups = (SIGNATURE_SETUP,)  # one position (the arm's reach, app. A)
     cup_radius = D.CUP.radius
     tool = "pen"
+    #: The frames: the seats and the signature's place on the sheet (the task parameter: the spot and the
+    #: signing direction, both shown by the human's stroke).
+    facts = TaskFacts((seat("human"), seat("robot"), obj("object")))
     yaw_offset = -0.5 * np.pi
     yaw_spread = 0.35
     # recordings: the paper (fixed) is mapped as an object; the task point is where the pen touches down,

@@ -25,6 +25,7 @@ from scenarios.data import RecordedObject, RecordingSpec
 from scenarios.generator import toolkit as D
 from scenarios.layout.instance import CarrySpan, ObjectSpec, TaskInstance
 from scenarios.tasks.base import Predicate, ViaPointTask, demonstration, register
+from scenarios.tasks.facts import TaskFacts, obj, part, seat, start
 from sim.constants import GRIPPER_CLOSE_S, GRIPPER_OPEN_S, PREGRASP_HEIGHT
 from tpinfer import Demonstration, Frame
 
@@ -59,36 +60,11 @@ class Tower(ViaPointTask):
         shift_events=("robot_lift", "robot_release", "end", "end"),
         min_after_task_point_s=GRIPPER_OPEN_S)
 
-    #: A frame per cup (thesis §6.2, §6.5) for the TP methods that gain from it: the human model sees
-    #: the movement from both cups as well as from their midpoint, so the pair's frame is inferred from
-    #: three matches. Measured without physics (Test 2, tp-em): median task-point error 4.4 -> 4.1 mm
-    #: (seed 0) and 5.3 -> 4.8 mm (seeds 1-2, 90 episodes) against the object frame alone;
-    #: tp-planar 8.9 -> 8.5 mm with the cup frames in both models (seeds 0-2; not adopted: within
-    #: noise, and tp-planar stays as it was). Not in the robot model: the three rigidly linked cup frames there
-    #: count the same evidence three times in the product (eq 3.5-3.6) and outvote ``robot_cup`` at the
-    #: grasp where the robot's cup moves between setups (Test 3 with the varied setups, seed 0,
-    #: position 2: grasp error median 31 mm with them, 12.6 mm without; 23 of 27 episodes failed
-    #: ``bridging`` with them). Without them (tp-em, seeds 0-1): Test 2 task-point error 5.1 -> 4.4 mm,
-    #: grasp error 4.6 -> 3.5 mm; Test 3 varied setups (seeds 0-2) 5.1 -> 4.2 mm, grasp p90 30 -> 20 mm.
-    #: Not tp-ml: under its likelihood the three rigidly linked frames (``object``, ``cup1``, ``cup2``) are
-    #: determined only together, each one wandering 10-20 cm while their product stays right (measured,
-    #: seed 0: median object-frame error 207 mm, task-point error 3.4 mm); with the object frame alone
-    #: (and ``robot_cup`` in the robot model) 1.3-1.9 mm and 2.3-2.6 mm (seeds 0 and 1, 45 episodes each).
-    cup_frame_methods: tuple[str, ...] = ("tp-em",)
-    #: The TP methods whose robot model sees the robot's cup (``robot_cup``) and the pair's frame (the
-    #: cup-frame methods too).
-    robot_cup_methods: tuple[str, ...] = ("tp-ml", "tp-auto")
-    #: Frames known at prediction time: the seats and the robot's own cup (``robot_cup``, at its spot with
-    #: the robot seat's orientation; it differs between setups, Test 3). tp-em's robot model sees it.
-    known_frames = ("human", "robot", "robot_cup")
-    cup_frames: tuple[str, ...] = ("object", "cup1", "cup2")
-
-    def method_options(self, name: str) -> dict:
-        """Constructor keywords of the built-in method ``name`` on Tower: the frames of the TP models."""
-        robot = {"robot_frames": ("robot", "robot_cup", "object")}
-        if name in self.cup_frame_methods:
-            return {"human_frames": ("human", *self.cup_frames), **robot}
-        return robot if name in self.robot_cup_methods else {}
+    #: The frames: the seats; the pair's frame (the task parameter: where the cups stand and how the pair
+    #: is turned) with a frame at each cup rigidly linked to it (thesis §6.2, §6.5); the robot's own cup,
+    #: known where it stands (it differs between layouts, Test 3).
+    facts = TaskFacts((seat("human"), seat("robot"), obj("object"), part("cup1", of="object"),
+                       part("cup2", of="object"), start("robot_cup", "robot")))
 
     def make_demo(self, setup: D.Setup, placement: D.Placement, k: int, rng: np.random.Generator,
                   var: D.Variability) -> Demonstration:
