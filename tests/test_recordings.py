@@ -139,12 +139,13 @@ def test_event_rule_refuses_what_it_cannot_see():
 
 
 def test_tilt_from_orientation():
-    """A bottle turned about x by a known angle: tilt = that angle, from its upright start."""
-    t = np.linspace(0.0, 1.0, 11)
-    ang = np.linspace(0.0, 1.5, 11)
+    """A bottle upright at rest for 0.3 s, then turned about x by a known angle: tilt = that angle, from its
+    upright rest (issue 25: the reference is the rest before it moves, not the first sample)."""
+    t = np.arange(0.0, 1.3, 0.02)
+    ang = np.clip(1.5 * (t - 0.3), 0.0, None)
     rot = np.stack([[[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]] for a in ang])
-    bottle = Track(t, np.zeros((11, 3)), rot @ rot[0].T)
-    assert np.allclose(tilt_angles(bottle, t), ang)
+    bottle = Track(t, np.zeros((t.size, 3)), rot)
+    assert np.allclose(tilt_angles(bottle, t), ang, atol=1e-9)
 
 
 # --------------------------------------------------------------------------- the import

@@ -49,7 +49,6 @@ from scenarios.data.mapping import (
 from scenarios.data.motive import MocapTake, read_motive_csv, write_motive_csv
 from scenarios.data.npz import load_demos, read_npz, save_demos
 from scenarios.data.take import (
-    POSE_WINDOW_S,
     SPEED_WINDOW_S,
     TABLE_SNAP_M,
     RecordedObject,
@@ -63,7 +62,7 @@ from scenarios.data.take import (
 
 __all__ = [
     "DemoEntry", "EventDetectionError", "LEAVE_DIST_M", "MOVE_SPEED", "MappingError", "MocapTake", "ObjectMap",
-    "POSE_WINDOW_S", "PoseSource", "REST_DWELL_S", "REST_SPEED", "RecordedObject", "Recording", "RecordingError",
+    "PoseSource", "REST_DWELL_S", "REST_SPEED", "RecordedObject", "Recording", "RecordingError",
     "RecordingMapping", "RecordingSpec", "SPEED_WINDOW_S", "TABLE_SNAP_M", "TOUCH_M", "Track", "attach_events",
     "build_recording", "check_durations", "check_take_file", "cut_recording", "demonstration_from_recording",
     "event_fractions", "frame_from_markers", "import_recordings", "lift_off", "load_demos", "load_mapping",

@@ -3,8 +3,12 @@
 A C3D file holds 3-D points (markers) per frame, labelled in ``POINT:LABELS``,
 sampled at ``POINT:RATE`` [Hz], in ``POINT:UNITS`` (``mm``, ``cm`` or ``m``).
 Each point of a frame carries a residual; a residual < 0 is the C3D flag of an
-invalid (occluded) sample, which becomes a NaN row here. Times run from 0 at
-the file's first frame: ``t = (frame - first_frame) / rate`` [s].
+invalid (occluded) sample, which becomes a NaN row here (a gap). Some writers
+mark an occluded sample by writing it as exactly (0, 0, 0) without the flag: a
+sample at exactly (0, 0, 0) is a gap too (a real marker is never recorded
+exactly at the mocap origin; with 16-bit points, within half ``POINT:SCALE``
+of it on all three axes). Times run from 0 at the file's first frame:
+``t = (frame - first_frame) / rate`` [s].
 
 Axes: ``up = "y"`` (the Motive/OptiTrack default) converts ``(X, Y, Z)`` to the
 testbed's Z-up ``(X, -Z, Y)`` (:data:`scenarios.data.motive.Y_UP_TO_Z_UP`); ``up = "z"``
@@ -57,6 +61,7 @@ def _read_points(path: Path) -> tuple[dict[str, str], list[str], np.ndarray]:
             units = reader.get("POINT:UNITS")
             info = {"format": "C3D", "rate": f"{float(reader.point_rate):g}",
                     "units": "" if units is None else units.string_value.strip(),
+                    "point_units": "" if units is None else units.string_value.strip(),
                     "first_frame": str(int(reader.first_frame))}
     except OSError as exc:
         raise DataFileError(f"{where!r}: cannot read ({exc.strerror or exc})") from None
@@ -81,7 +86,7 @@ def read_c3d(path: str | Path, *, up: str = "y", units: str | None = None) -> Mo
 
     Returns:
         The take: ``times`` (K,) [s] from the first frame, ``markers`` ``{label: (K, 3)}`` in [m],
-        testbed axes, NaN rows where the residual is < 0 (occluded).
+        testbed axes, NaN rows where the residual is < 0 or the point is exactly (0, 0, 0) (occluded).
 
     Raises:
         DataFileError: not a C3D file, unknown units, a rate <= 0, duplicate or empty labels.
@@ -101,12 +106,12 @@ def read_c3d(path: str | Path, *, up: str = "y", units: str | None = None) -> Mo
     if dup:
         raise DataFileError(f"{where!r}: point labels must be unique and non-empty, got duplicates {dup}; "
                             "relabel the markers")
-    info["units"] = unit
+    info["units"] = unit  # as read; the file's own POINT:UNITS stay in info["point_units"]
     times = np.arange(points.shape[0], dtype=np.float64) / rate
     take = MocapTake(info=info, times=times)
     for j, lab in enumerate(labels):
         xyz = points[:, j, :3] * scale @ M.T
-        xyz[points[:, j, 3] < 0] = np.nan
+        xyz[(points[:, j, 3] < 0) | np.all(points[:, j, :3] == 0.0, axis=1)] = np.nan  # gaps (module docstring)
         take.markers[lab] = xyz
     return take
 

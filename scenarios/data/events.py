@@ -1,13 +1,16 @@
 """The event rule: event times of a recording, from the mapping where given, else detected on the tracks.
 
-Speeds are measured on a track as ``|mean(p over (t, t + w]) - mean(p over
-[t - w, t))| / w`` with ``w = SPEED_WINDOW_S`` (0.1 s), which keeps ~1 mm
-marker noise at a few mm/s.
+Speeds are measured on a track as ``|mean(q over (t, t + w]) - mean(q over
+[t - w, t))| / w`` with ``w = SPEED_WINDOW_S`` (0.1 s), where ``q`` is the
+running median of the points over ``SPEED_MEDIAN_S`` (0.04 s, at least two
+samples) each side (:meth:`scenarios.data.take.Track.speed`). The mean keeps
+~1 mm marker noise at a few mm/s; the median keeps one noisy sample (the last
+of a take, say) from reading as a movement.
 
 * *lift-off* of an object (``*_lift``): the first sample farther than
-  ``LEAVE_DIST_M`` (1 cm) from its start position (the mean over its first
-  ``POSE_WINDOW_S``), backed off to the last sample before it whose speed is at
-  most ``MOVE_SPEED`` (0.03 m/s).
+  ``LEAVE_DIST_M`` (1 cm) from its start position (the robust mean of its rest
+  at the start, :meth:`~scenarios.data.take.Track.start_point`), backed off to
+  the last sample before it whose speed is at most ``MOVE_SPEED`` (0.03 m/s).
 * *grasp* (``human_grasp``, ``robot_grasp``): the hand holds still at the object
   before it lifts: from the lift-off, back over the samples where the hand's
   speed is at most ``REST_SPEED`` (0.03 m/s) to the start of that rest (the
@@ -18,9 +21,9 @@ marker noise at a few mm/s.
 * *pen down* (``robot_write``, Signature): the first sample where the robot's
   tracked point (the pen tip) is within ``TOUCH_M`` (5 mm) of the surface of
   the touched object (the paper's top).
-* Drink's bottle *tilt*: the angle between the bottle's axis (its up axis at
-  the start, where it stands upright) and the vertical, per step, from its
-  orientation (a rigid body or three markers).
+* Drink's bottle *tilt*: the angle between the bottle's axis (its up axis as it
+  stands upright at rest at the start: the robust mean orientation of that rest)
+  and the vertical, per step, from its orientation (a rigid body or three markers).
 
 An event that cannot be detected (an object that never moves, never comes to
 rest, a pen that never touches) raises :class:`EventDetectionError` saying
@@ -37,7 +40,6 @@ import numpy as np
 
 from scenarios.data.mapping import DemoEntry, MappingError
 from scenarios.data.take import (
-    POSE_WINDOW_S,
     SPEED_WINDOW_S,
     Recording,
     RecordingError,
@@ -146,9 +148,9 @@ def touch_down(tool: Track, surface_z: float, what: str, where: str) -> float:
 
 
 def tilt_angles(track: Track, times: np.ndarray) -> np.ndarray:
-    """(len(times),) tilt [rad] of an object from the vertical: its up axis (as at its start) against world z."""
-    up0 = track.rot[0].T @ np.array([0.0, 0.0, 1.0])
-    cos = np.clip((track.rot @ up0)[:, 2], -1.0, 1.0)
+    """(len(times),) tilt [rad] of an object from the vertical: its up axis (as it rests at its start,
+    :meth:`~scenarios.data.take.Track.up_axis`) against world z."""
+    cos = np.clip((track.rot @ track.up_axis())[:, 2], -1.0, 1.0)
     return np.interp(times, track.times, np.arccos(cos))
 
 
@@ -180,11 +182,27 @@ def _object_events(book: _EventBook, rec: Recording, obj: str, hand: Track, gras
     needs = [grasp, *(e for e in (lift, release) if e)]
     lift_key = lift or f"_{obj}_lift"
     t_lift = lambda: book.get(lift_key, lambda: lift_off(track, what, needs, rec.where))  # noqa: E731
-    book.get(grasp, lambda: rest_start_before(hand, t_lift()))
-    if lift:
-        t_lift()
-    if release:
-        book.get(release, lambda: rest_for_good(track, t_lift(), what, release, rec.where))
+    try:
+        book.get(grasp, lambda: rest_start_before(hand, t_lift()))
+        if lift:
+            t_lift()
+        if release:
+            book.get(release, lambda: rest_for_good(track, t_lift(), what, release, rec.where))
+    except EventDetectionError as exc:
+        raise _track_ends_early(rec, obj, exc) from None
+
+
+def _track_ends_early(rec: Recording, obj: str, exc: EventDetectionError) -> EventDetectionError:
+    """``exc``, said after the cause when the object's track ends before the demonstration does (by more
+    than :data:`REST_DWELL_S`): its marker was lost, so the events after it are not in the take."""
+    end = rec.objects[obj].end + rec.start_s
+    if rec.end_s is None or rec.end_s - end <= REST_DWELL_S:
+        return exc
+    text = str(exc)
+    reason = text[len(rec.where) + 2:] if text.startswith(rec.where + ": ") else text
+    return EventDetectionError(f"{rec.where}: the track of object {obj!r} ends at {end:.2f} s, {rec.end_s - end:.2f} s "
+                               f"before the demonstration does ({rec.end_s:.2f} s): track its marker to the end of "
+                               f"the demonstration (or give its events in the mapping); within its track, {reason}")
 
 
 def attach_events(rec: Recording, spec: RecordingSpec, entry: DemoEntry) -> Recording:
@@ -257,6 +275,6 @@ def check_durations(spec: RecordingSpec, rec: Recording) -> None:
 
 
 
-__all__ = ["LEAVE_DIST_M", "MOVE_SPEED", "POSE_WINDOW_S", "REST_DWELL_S", "REST_SPEED", "SPEED_WINDOW_S",
+__all__ = ["LEAVE_DIST_M", "MOVE_SPEED", "REST_DWELL_S", "REST_SPEED", "SPEED_WINDOW_S",
            "TIME_SLACK_S", "TOUCH_M", "EventDetectionError", "attach_events", "check_durations", "event_fractions",
            "lift_off", "rest_for_good", "rest_middle", "rest_start_before", "tilt_angles", "touch_down"]

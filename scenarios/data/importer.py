@@ -22,19 +22,20 @@ replay physically in three steps:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from scenarios.data.c3d import read_c3d
+from scenarios.data.c3d import C3D_UNITS, read_c3d
 from scenarios.data.events import attach_events, check_durations, event_fractions, rest_middle, tilt_angles
-from scenarios.data.mapping import LENGTH_UNITS, DemoEntry, MappingError, RecordingMapping, load_mapping
+from scenarios.data.mapping import AT_NAMES, LENGTH_UNITS, DemoEntry, MappingError, RecordingMapping, load_mapping
 from scenarios.data.motive import UNITS as MOTIVE_UNITS
-from scenarios.data.motive import MocapTake, read_motive_csv
+from scenarios.data.motive import Y_UP_TO_Z_UP, MocapTake, read_motive_csv
 from scenarios.data.take import (
-    POSE_WINDOW_S,
+    TABLE_SNAP_M,
     Recording,
     RecordingError,
     RecordingSpec,
@@ -44,28 +45,213 @@ from scenarios.data.take import (
     start_bottom,
 )
 from scenarios.generator.variability import gripper_schedule, step_of
+from scenarios.layout.feasibility import UnreachableSetupError, check_on_table
 from scenarios.layout.instance import CarrySpan, InstanceError, TaskInstance
 from scenarios.layout.setups import CupGeometry, Setup, held_offset
-from sim.constants import GEOMETRY
+from sim.constants import GEOMETRY, TABLE_HALF_XY, TABLE_SIZE, TABLE_TOP_Z
 from sim.types import ObjectSpec
 from tpinfer import DEFAULT_STEPS, Demonstration, Frame
+
+#: The seats' origins lie on the table top: at most this far above or below it, in [m].
+SEAT_Z_TOL_M = 0.10
+#: A seat's origin (on the table's edge) lies at most this far outside the table top, in [m].
+SEAT_OFF_TABLE_M = 0.05
+#: The two seats of one table lie at least this far apart, in [m] ...
+SEAT_MIN_APART_M = 0.20
+#: ... and at most this far (the table's diagonal, and twice :data:`SEAT_OFF_TABLE_M`), in [m].
+SEAT_MAX_APART_M = math.hypot(*TABLE_SIZE) + 2 * SEAT_OFF_TABLE_M
+#: Objects start and are placed at least this far inside the table's edges, in [m]: the generator's
+#: margin (the default of :func:`scenarios.layout.feasibility.check_on_table`, which decides).
+TABLE_MARGIN_M = 0.04
+#: What to check when the scene is not where the table is.
+WORLD_HINT = "check [world] in the mapping (origin in [m], the sign of yaw_deg, units)"
 
 
 def build_recording(take: MocapTake, mapping: RecordingMapping, entry: DemoEntry, spec: RecordingSpec,
                     source: str) -> Recording:
     """One demonstration of a take as a :class:`~scenarios.data.take.Recording` (events from the mapping,
-    else detected).
+    else detected), checked at the door (:func:`check_scene`) before its events are.
 
     Raises:
         RecordingError: a hand, frame or object is missing, occluded for too long or for the whole
-            demonstration; an event that cannot be detected (:class:`~scenarios.data.events.EventDetectionError`).
+            demonstration; a scene that is not on the table (:func:`check_scene`); an event that cannot
+            be detected (:class:`~scenarios.data.events.EventDetectionError`).
     """
-    return attach_events(cut_recording(take, mapping, entry, spec, source), spec, entry)
+    rec = cut_recording(take, mapping, entry, spec, source)
+    check_scene(rec, spec, mapping, take)
+    return attach_events(rec, spec, entry)
+
+
+# --------------------------------------------------------------------------- the door: is the scene on the table?
+def check_scene(rec: Recording, spec: RecordingSpec, mapping: RecordingMapping, take: MocapTake) -> None:
+    """The recorded scene must be a table top in metres, Z up, on the testbed's 1.4 x 0.7 m table.
+
+    In this order (the first says the likely cause of the later ones):
+
+    1. the seats' origins lie on the table top (within :data:`SEAT_Z_TOL_M` of z = 0.75 m) and
+       :data:`SEAT_MIN_APART_M` to :data:`SEAT_MAX_APART_M` apart (:func:`check_units_and_axes`);
+    2. every object starts standing on the table top (its bottom within
+       :data:`~scenarios.data.take.TABLE_SNAP_M`; :func:`check_objects_stand`);
+    3. every object's start and placement lies on the table with the generator's margin, and the
+       seats on its edges (:func:`check_on_the_table`).
+
+    Raises:
+        RecordingError: the first check that fails, naming the seat or object, how far off it is
+            and what in the mapping to check.
+    """
+    check_units_and_axes(rec, mapping, take)
+    check_objects_stand(rec, spec, mapping)
+    check_on_the_table(rec, spec)
+
+
+def _seats(rec: Recording) -> np.ndarray:
+    """(2, 3) world origins of the human's and the robot's seat frames, in [m]."""
+    return np.stack([np.asarray(rec.frames["human"].b, dtype=np.float64),
+                     np.asarray(rec.frames["robot"].b, dtype=np.float64)])
+
+
+def _seats_level_and_apart(p: np.ndarray) -> bool:
+    d = float(np.linalg.norm(p[0, :2] - p[1, :2]))
+    return abs(p[0, 2] - p[1, 2]) <= SEAT_Z_TOL_M and SEAT_MIN_APART_M <= d <= SEAT_MAX_APART_M
+
+
+def _seats_fit(p: np.ndarray) -> bool:
+    return _seats_level_and_apart(p) and bool(np.all(np.abs(p[:, 2] - TABLE_TOP_Z) <= SEAT_Z_TOL_M))
+
+
+def _describe_seats(p: np.ndarray) -> str:
+    return (f"z = {p[0, 2]:.3f} and {p[1, 2]:.3f} m, {np.linalg.norm(p[0, :2] - p[1, :2]):.3f} m apart")
+
+
+def take_units(take: MocapTake) -> tuple[float, str, bool]:
+    """(factor to metres, the file's name for its units, whether it is a C3D file) of a take as it was read."""
+    if take.info.get("format") == "C3D":
+        name = take.info.get("units", "")
+        return C3D_UNITS.get(name.strip().lower(), 1.0), name, True
+    name = take.info.get("Length Units", "Meters")
+    return MOTIVE_UNITS.get(name.lower(), 1.0), name, False
+
+
+def check_units_and_axes(rec: Recording, mapping: RecordingMapping, take: MocapTake) -> None:
+    """The seats must lie on the table top (z = 0.75 m) and at a table's distance apart.
+
+    Otherwise the message names the likely cause: the units (the seats would fit read in other
+    units), the up axis (they would fit with the other ``up``), both, or the z of ``[world]``
+    origin (they are level and apart as on a table, at another height).
+
+    Raises:
+        RecordingError: the seats do not lie as on a table.
+    """
+    seats = _seats(rec)
+    if _seats_fit(seats):
+        return
+    raise RecordingError(f"{rec.where}: the scene is not a table top: the seats' origins lie at "
+                         f"{_describe_seats(seats)}, but on the testbed's {TABLE_SIZE[0]} x {TABLE_SIZE[1]} m table "
+                         f"they lie at z = {TABLE_TOP_Z} m (+-{SEAT_Z_TOL_M:g}), {SEAT_MIN_APART_M:.2f}-"
+                         f"{SEAT_MAX_APART_M:.2f} m apart; {_likely_cause(seats, mapping, take)}")
+
+
+def _likely_cause(seats: np.ndarray, mapping: RecordingMapping, take: MocapTake) -> str:
+    """What in the mapping would put the seats on the table: the units, the up axis, both, or [world] z."""
+    world = mapping.world
+    q = world.inverse().apply(seats)  # the seats as read from the file (Z up, metres), before [world]
+    f_used, used, is_c3d = take_units(take)
+    swap = Y_UP_TO_Z_UP if mapping.up == "z" else Y_UP_TO_Z_UP.T  # as read with up -> as with the other up
+    other = "y" if mapping.up == "z" else "z"
+    tries = [((u, None), f / f_used * q) for u, f in LENGTH_UNITS.items() if not math.isclose(f, f_used)]
+    tries.append(((None, other), q @ swap.T))
+    tries += [((u, other), f / f_used * q @ swap.T) for u, f in LENGTH_UNITS.items() if not math.isclose(f, f_used)]
+    for (units, up), qq in tries:
+        p = world.apply(qq)
+        if _seats_fit(p):
+            return _cause(units, up, used, is_c3d, p, take.info.get("point_units", ""))
+    if _seats_level_and_apart(seats):
+        dz = TABLE_TOP_Z - float(seats[:, 2].mean())
+        return (f"likely cause: the z of [world] origin: the seats are level and apart as on a table but {abs(dz):.3f}"
+                f" m {'below' if dz > 0 else 'above'} its top; add {dz:+.3f} to the z of [world] origin (the "
+                f"testbed's origin is on the floor under the table, its top at z = {TABLE_TOP_Z} m)")
+    return (f"check units, up and [world] in the mapping (the testbed's table top is at z = {TABLE_TOP_Z} m, its "
+            "origin on the floor under the table's centre, z up)")
+
+
+def _cause(units: str | None, up: str | None, used: str, is_c3d: bool, p: np.ndarray, point_units: str) -> str:
+    what = " and ".join(x for x in ("the units" if units else "", "the up axis" if up else "") if x)
+    how = ", ".join(x for x in (f'read in "{units}" (not {used!r})' if units else "",
+                                f'with up = "{up}"' if up else "") if x)
+    fix = []
+    if up:
+        fix.append(f'write up = "{up}" in the mapping')
+    if units and is_c3d:
+        fix.append(f'write units = "{units}" in the mapping (the file\'s POINT:UNITS say {point_units!r})')
+    elif units:
+        fix.append(f"export the take again: its Length Units say {used!r}, its numbers are in {units}")
+    return f"likely cause: {what}: {how}, the seats would lie at {_describe_seats(p)}; {' and '.join(fix)}"
+
+
+def check_objects_stand(rec: Recording, spec: RecordingSpec, mapping: RecordingMapping | None = None) -> None:
+    """Every object starts standing on the table top: its bottom within :data:`TABLE_SNAP_M` of z = 0.75 m.
+
+    Raises:
+        RecordingError: an object's bottom is off the table top (the message says by how much and, when
+            another ``at`` of its mapping would put it there, which).
+    """
+    for o in spec.objects:
+        z = float(rec.objects[o.name].start_point()[2])
+        dz = z - TABLE_TOP_Z
+        if abs(dz) <= TABLE_SNAP_M:
+            continue
+        hint = f"check objects.{o.name}.at (where its marker sits on it: bottom, centre, top or a height in [m])"
+        om = None if mapping is None else mapping.objects.get(o.name)
+        if om is not None:
+            h, height = om.height_of_point(o.kind), GEOMETRY[o.kind].height
+            fits = [a for a, f in AT_NAMES.items() if a != "center" and abs(z + h - f * height - TABLE_TOP_Z)
+                    <= TABLE_SNAP_M and not math.isclose(f * height, h)]
+            if fits:
+                hint = f'at = "{fits[0]}" would stand it on the table: check objects.{o.name}.at'
+        raise RecordingError(f"{rec.where}: object {o.name!r} starts with its bottom at z = {z:.3f} m, {abs(dz):.3f} m "
+                             f"{'above' if dz > 0 else 'below'} the table top (z = {TABLE_TOP_Z} m; an object starts "
+                             f"standing on it, within {TABLE_SNAP_M} m): {hint}, and the z of [world] origin")
+
+
+def _how_far_off(p: np.ndarray) -> float:
+    """How far the world point's (x, y) lies outside the table top, in [m] (0 on it)."""
+    return math.hypot(max(abs(float(p[0])) - TABLE_HALF_XY[0], 0.0), max(abs(float(p[1])) - TABLE_HALF_XY[1], 0.0))
+
+
+def check_on_the_table(rec: Recording, spec: RecordingSpec) -> None:
+    """Every object's start and placement on the table with the generator's margin (:data:`TABLE_MARGIN_M`,
+    :func:`scenarios.layout.feasibility.check_on_table`), and the seats on its edges (:data:`SEAT_OFF_TABLE_M`).
+
+    Raises:
+        RecordingError: naming the first object or seat off the table, how far off it is, how many more are,
+            and to check ``[world]``.
+    """
+    setup = _setup(rec)
+    off = []
+    for o in spec.objects:
+        for when, p in (("start", rec.objects[o.name].start_point()), ("placement", rec.objects[o.name].end_point())):
+            try:
+                check_on_table(p, f"object {o.name!r}", setup, margin=TABLE_MARGIN_M)
+            except UnreachableSetupError:
+                past = _how_far_off(p)
+                inside = min(TABLE_HALF_XY[0] - abs(float(p[0])), TABLE_HALF_XY[1] - abs(float(p[1])))
+                how = f"{past:.3f} m past the edge" if past > 0 else f"only {inside:.3f} m inside the edge"
+                off.append((f"the {when} of object {o.name!r}", p, how))
+    for name, p in zip(("human", "robot"), _seats(rec), strict=True):
+        if _how_far_off(p) > SEAT_OFF_TABLE_M:
+            off.append((f"the {name} seat's origin", p, f"{_how_far_off(p):.3f} m past the edge"))
+    if off:
+        what, p, how = off[0]
+        more = f" ({len(off) - 1} more point(s) of the scene are off it too)" if len(off) > 1 else ""
+        raise RecordingError(f"{rec.where}: {what} at ({p[0]:.3f}, {p[1]:.3f}) m is {how} of the testbed's "
+                             f"{TABLE_SIZE[0]} x {TABLE_SIZE[1]} m table (centred on the world origin; objects stand "
+                             f"at least {TABLE_MARGIN_M} m inside its edges, as the generator keeps them, the seats "
+                             f"on its edges, at most {SEAT_OFF_TABLE_M} m outside){more}; {WORLD_HINT}")
 
 
 def _start_yaw(track: Track) -> float:
-    m = track.times <= track.start + POSE_WINDOW_S + 1e-9
-    R = track.rot[m].mean(axis=0)
+    """Yaw [rad] of an object's robust mean orientation at rest at its start (:meth:`Track.start_rotation`)."""
+    R = track.start_rotation()
     return float(np.arctan2(R[1, 0], R[0, 0]))
 
 
@@ -124,6 +310,7 @@ def demonstration_from_recording(spec: RecordingSpec, rec: Recording, steps: int
         RecordingError: an event outside its movement, a robot part too short for the task, or an
             instance that does not validate (the message names the file and the demonstration).
     """
+    check_on_the_table(rec, spec)
     check_durations(spec, rec)
     fr = event_fractions(spec, rec)
     tp = rest_middle(rec.robot, rec.events[spec.task_point_event])
@@ -222,5 +409,7 @@ def import_recordings(task, files: Sequence[str | Path], mapping: RecordingMappi
 
 
 #: ``load_mapping`` is re-exported: ``tpinfer-sim import`` needs it and :func:`import_recordings` from one place.
-__all__ = ["build_recording", "check_take_file", "demonstration_from_recording", "import_recordings", "load_mapping",
-           "read_take"]
+__all__ = ["SEAT_MAX_APART_M", "SEAT_MIN_APART_M", "SEAT_OFF_TABLE_M", "SEAT_Z_TOL_M", "TABLE_MARGIN_M",
+           "build_recording", "check_objects_stand", "check_on_the_table", "check_scene", "check_take_file",
+           "check_units_and_axes", "demonstration_from_recording", "import_recordings", "load_mapping", "read_take",
+           "take_units"]

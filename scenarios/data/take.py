@@ -32,14 +32,60 @@ from tpinfer import DataFileError, Frame, TPInferError
 
 #: Half width of the window of the speed estimate, in [s].
 SPEED_WINDOW_S = 0.1
-#: Start and end poses are the mean over this long at the start / end of a track, in [s].
-POSE_WINDOW_S = 0.1
+#: Half width of the running median the speed is measured on, in [s] (at least two samples each side:
+#: one noisy sample, e.g. the last one of a take, does not make a resting object fast).
+SPEED_MEDIAN_S = 0.04
+#: A track rests at its start (end) while its running median stays within this of its first (last) value,
+#: in [m]; the start (end) pose is the robust mean over that rest (:meth:`Track.rest_at`).
+REST_RADIUS_M = 0.005
+#: ... and its orientation within this angle of its first (last) one, in [rad] (5 mm at a bottle's 25 cm).
+REST_ANGLE_RAD = 0.02
+#: Robust mean: samples farther than this many times the median distance from the median are left out.
+ROBUST_K = 3.0
 #: An object whose bottom lies within this of the table top stands on the table (z snapped), in [m].
 TABLE_SNAP_M = 0.02
+#: The mapping's times may be rounded to this (a take covers ``demos.time`` up to it or a frame), in [s].
+TIME_TOL_S = 0.01
+#: Human and robot tracks closer than this (median) over most of their time are one movement, in [m].
+SAME_TRACK_M = 0.01
 
 
 class RecordingError(TPInferError, ValueError):
     """A recording misses what the task needs: the message names the file, the demonstration and what to add."""
+
+
+def running_median(x: np.ndarray, half: int) -> np.ndarray:
+    """(K, D) running median of ``x`` (K, D) over ``2 * half + 1`` samples, the window kept inside the track
+    at its ends (so the first and last samples are medians of as many samples as the others)."""
+    x = np.asarray(x, dtype=np.float64)
+    w = 2 * half + 1
+    if x.shape[0] <= w:
+        return np.repeat(np.median(x, axis=0)[None], x.shape[0], axis=0)
+    med = np.median(np.lib.stride_tricks.sliding_window_view(x, w, axis=0), axis=-1)
+    return med[np.clip(np.arange(x.shape[0]) - half, 0, x.shape[0] - w)]
+
+
+def robust_mean(x: np.ndarray) -> np.ndarray:
+    """(D,) mean of the rows of ``x`` (K, D) within :data:`ROBUST_K` median distances (+1 um) of their median."""
+    x = np.asarray(x, dtype=np.float64)
+    d = np.linalg.norm(x - np.median(x, axis=0), axis=1)
+    return x[d <= ROBUST_K * np.median(d) + 1e-6].mean(axis=0)
+
+
+def nearest_rotation(R: np.ndarray) -> np.ndarray:
+    """The rotations nearest to (..., 3, 3) matrices (SVD; a mean or interpolated rotation is off SO(3))."""
+    u, _, vt = np.linalg.svd(R)
+    d = np.sign(np.linalg.det(u @ vt))
+    u[..., :, 2] *= d[..., None]
+    return u @ vt
+
+
+def robust_mean_rotation(rot: np.ndarray) -> np.ndarray:
+    """(3, 3) mean of rotations (K, 3, 3) within :data:`ROBUST_K` median angles (+1 urad) of their chordal mean."""
+    rot = np.asarray(rot, dtype=np.float64)
+    R0 = nearest_rotation(rot.mean(axis=0))
+    ang = np.arccos(np.clip((np.trace(R0.T @ rot, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))
+    return nearest_rotation(rot[ang <= ROBUST_K * np.median(ang) + 1e-6].mean(axis=0))
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,19 +131,65 @@ class Track:
             m[int(np.argmin(np.abs(self.times - 0.5 * (t0 + t1))))] = True
         return self.points[m].mean(axis=0)
 
+    def rest_at(self, which: str) -> np.ndarray:
+        """(K,) mask of the rest at the track's ``"start"`` (before it first moves) or at its ``"end"``.
+
+        The rest runs from the first (last) sample while the running median of the
+        points (:func:`running_median`, :meth:`median_half` samples each side) stays
+        within :data:`REST_RADIUS_M` of its value there, and that of the orientation
+        (where one is measured) within :data:`REST_ANGLE_RAD`. It holds at least
+        that sample; one noisy sample neither ends it nor moves its reference.
+        """
+        if which not in ("start", "end"):
+            raise RecordingError(f"Track.rest_at: which must be 'start' or 'end', got {which!r}")
+        order = slice(None) if which == "start" else slice(None, None, -1)
+        half = self.median_half()
+        p = running_median(self.points[order], half)
+        away = np.linalg.norm(p - p[0], axis=1) > REST_RADIUS_M
+        if self.rot is not None:
+            r = nearest_rotation(running_median(self.rot[order].reshape(-1, 9), half).reshape(-1, 3, 3))
+            cos = (np.trace(r[0].T @ r, axis1=1, axis2=2) - 1.0) / 2.0
+            away |= np.arccos(np.clip(cos, -1.0, 1.0)) > REST_ANGLE_RAD
+        n = int(np.argmax(away)) if away.any() else away.size
+        return (np.arange(away.size) < n)[order]
+
     def start_point(self) -> np.ndarray:
-        """(3,) mean over the first :data:`POSE_WINDOW_S`, in [m]."""
-        return self.mean_over(self.start, self.start + POSE_WINDOW_S)
+        """(3,) robust mean (:func:`robust_mean`) of the positions at rest at the start, in [m]."""
+        return robust_mean(self.points[self.rest_at("start")])
 
     def end_point(self) -> np.ndarray:
-        """(3,) mean over the last :data:`POSE_WINDOW_S`, in [m]."""
-        return self.mean_over(self.end - POSE_WINDOW_S, self.end)
+        """(3,) robust mean of the positions at rest at the end, in [m]."""
+        return robust_mean(self.points[self.rest_at("end")])
+
+    def start_rotation(self) -> np.ndarray:
+        """(3, 3) robust mean orientation (:func:`robust_mean_rotation`) at rest at the start.
+
+        Raises:
+            RecordingError: the track has no orientation.
+        """
+        if self.rot is None:
+            raise RecordingError("Track.start_rotation: the track has no orientation (a single marker)")
+        return robust_mean_rotation(self.rot[self.rest_at("start")])
+
+    def up_axis(self) -> np.ndarray:
+        """(3,) the body's axis that points up (world +z) at its start rest, in body coordinates.
+
+        Raises:
+            RecordingError: the track has no orientation.
+        """
+        return self.start_rotation().T @ np.array([0.0, 0.0, 1.0])
+
+    def median_half(self) -> int:
+        """Half width of the running median of :meth:`speed` and :meth:`rest_at`, in samples (at least 2)."""
+        dt = float(np.median(np.diff(self.times)))
+        return max(int(round(SPEED_MEDIAN_S / dt)), 2)
 
     def speed(self) -> np.ndarray:
-        """(K,) speed [m/s] over windows of :data:`SPEED_WINDOW_S` before and after each sample (see module)."""
+        """(K,) speed [m/s] over windows of :data:`SPEED_WINDOW_S` before and after each sample (see
+        :mod:`scenarios.data.events`), on the running median of the points (:data:`SPEED_MEDIAN_S`)."""
         dt = float(np.median(np.diff(self.times)))
         n = max(int(round(SPEED_WINDOW_S / dt)), 1)
-        p = np.pad(self.points, ((n, n), (0, 0)), mode="edge")
+        p = np.pad(running_median(self.points, self.median_half()), ((n, n), (0, 0)), mode="edge")
         c = np.vstack([np.zeros((1, 3)), np.cumsum(p, axis=0)])
         k = np.arange(self.times.size) + n  # index of sample i in p
         after = (c[k + n + 1] - c[k + 1]) / n
@@ -125,6 +217,7 @@ class Recording:
             others stand upright at the mapping's yaw).
         events: ``{name: t}`` [s] from the demonstration's start.
         event_origin: ``{name: "mapping" | "detected"}``.
+        end_s: the demonstration's end in the file's time, in [s] (None: unknown).
     """
 
     source: str
@@ -139,6 +232,7 @@ class Recording:
     oriented: tuple[str, ...] = ()
     events: Mapping[str, float] = field(default_factory=dict)
     event_origin: Mapping[str, str] = field(default_factory=dict)
+    end_s: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("human", "robot"):
@@ -303,11 +397,25 @@ class _Cutter:
         self.take, self.entry, self.mapping = take, entry, mapping
         self.where = f"file {Path(source).name!r}, {entry.label}"
         t0, t1 = entry.time
+        self.check_span(take.times, t0, t1)
         self.mask = (take.times >= t0 - 1e-9) & (take.times <= t1 + 1e-9)
         if self.mask.sum() < 2:
             raise RecordingError(f"{self.where}: time = [{t0}, {t1}] s holds fewer than 2 frames of the file "
                                  f"(it spans {take.times[0]:.3f} to {take.times[-1]:.3f} s); fix demos.time")
         self.times = take.times[self.mask] - t0
+
+    def check_span(self, times: np.ndarray, t0: float, t1: float) -> None:
+        """The take must cover ``demos.time`` [s] (up to a frame or :data:`TIME_TOL_S`): else it is truncated."""
+        tol = max(float(np.median(np.diff(times))) if times.size > 1 else 0.0, TIME_TOL_S) + 1e-9
+        first, last = float(times[0]), float(times[-1])
+        if t1 > last + tol:
+            raise RecordingError(f"{self.where}: the take ends at {last:.2f} s, before the demonstration does "
+                                 f"(demos.time = [{t0:g}, {t1:g}] s): the file is truncated (export the whole take "
+                                 f"again) or demos.time runs past the recording (end it by {last:.2f} s)")
+        if t0 < first - tol:
+            raise RecordingError(f"{self.where}: the take starts at {first:.2f} s, after the demonstration does "
+                                 f"(demos.time = [{t0:g}, {t1:g}] s): the file lacks its beginning (export the whole "
+                                 f"take again) or demos.time starts too early (start it at {first:.2f} s or later)")
 
     def raw(self, name: str, role: str) -> tuple[np.ndarray, np.ndarray | None]:
         """(K, 3) positions and (K, 3, 3) rotations (or None) of a marker or rigid body, inside the window."""
@@ -351,7 +459,7 @@ class _Cutter:
             return Track(*self.span(pos, name, sub))
         both = np.hstack([pos, rot.reshape(-1, 9)])
         t, p = self.span(both, name, sub)
-        return Track(t, p[:, :3], _orthonormal(p[:, 3:].reshape(-1, 3, 3)))
+        return Track(t, p[:, :3], nearest_rotation(p[:, 3:].reshape(-1, 3, 3)))
 
     def marker_triple(self, names: tuple[str, str, str], role: str) -> Track:
         """The track of a three-marker pose (origin, +x, xy plane): origin positions and rotations."""
@@ -363,14 +471,6 @@ class _Cutter:
         rot = np.stack([frame_from_markers(a, b, c, f"{role} ({self.where})")[0] for a, b, c in zip(*pts,
                                                                                                     strict=True)])
         return Track(t, pts[0], rot)
-
-
-def _orthonormal(R: np.ndarray) -> np.ndarray:
-    """The nearest rotations to (K, 3, 3) matrices (interpolated rotations drift off orthogonality)."""
-    u, _, vt = np.linalg.svd(R)
-    d = np.sign(np.linalg.det(u @ vt))
-    u[:, :, 2] *= d[:, None]
-    return u @ vt
 
 
 def _static_frame(cut: _Cutter, name: str, src: PoseSource) -> Frame:
@@ -410,8 +510,18 @@ def _object_track(cut: _Cutter, om: ObjectMap, obj: RecordedObject) -> Track:
         c, s = math.cos(om.yaw), math.sin(om.yaw)
         yaw = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         return Track(tr.times, tr.points - np.array([0.0, 0.0, h]), np.repeat(yaw[None], len(tr.times), axis=0))
-    up0 = tr.rot[0].T @ np.array([0.0, 0.0, 1.0])  # the body's up axis, from its start (standing upright)
-    return Track(tr.times, tr.points - h * (tr.rot @ up0), tr.rot)
+    return bottom_track(tr, h)
+
+
+def bottom_track(tracked: Track, height: float) -> Track:
+    """The bottom-centre track of an oriented object: its tracked point moved ``height`` [m] down the body's
+    up axis (:meth:`Track.up_axis`: as it stands at rest at its start, upright).
+
+    Raises:
+        RecordingError: the track has no orientation.
+    """
+    up0 = tracked.up_axis()
+    return Track(tracked.times, tracked.points - height * (tracked.rot @ up0), tracked.rot)
 
 
 def cut_recording(take: MocapTake, mapping: RecordingMapping, entry: DemoEntry, spec: RecordingSpec,
@@ -424,8 +534,10 @@ def cut_recording(take: MocapTake, mapping: RecordingMapping, entry: DemoEntry, 
     """
     take = _world_take(take, mapping.world)
     cut = _Cutter(take, entry, mapping, source)
+    _check_parts_told_apart(mapping, entry, cut.where)
     human = cut.track(mapping.human, "the human hand", entry.human_time)
     robot = cut.track(mapping.robot, "the robot-demonstration hand", entry.robot_time)
+    _check_distinct_tracks(human, robot, mapping, cut.where, entry.time[0])
     missing = [f for f in spec.frames if f not in mapping.frames]
     if missing:
         raise RecordingError(f"{cut.where}: task {spec.task} needs frame(s) {missing}; add frames.{missing[0]} "
@@ -441,7 +553,41 @@ def cut_recording(take: MocapTake, mapping: RecordingMapping, entry: DemoEntry, 
     oriented = tuple(n for n in objects if mapping.objects[n].source.resolve(take)[0] != "marker")
     return Recording(source=str(source), task=spec.task, position=entry.position, demo=entry.demo,
                      start_s=entry.time[0], human=human, robot=robot, frames=frames, objects=objects,
-                     oriented=oriented)
+                     oriented=oriented, end_s=entry.time[1])
+
+
+def _check_parts_told_apart(mapping: RecordingMapping, entry: DemoEntry, where: str) -> None:
+    """One marker for both hands needs ``human_time`` and ``robot_time``, one after the other (else the
+    human's and the robot's tracks would be one and the same)."""
+    if mapping.human != mapping.robot:
+        return
+    same = f"hands.human and hands.robot are both {mapping.human!r}"
+    if entry.human_time is None or entry.robot_time is None:
+        lacks = [f"demos.{k}" for k, v in (("human_time", entry.human_time), ("robot_time", entry.robot_time))
+                 if v is None]
+        raise RecordingError(f"{where}: {same}, so the robot's part has no track of its own and "
+                             f"{' and '.join(lacks)} {'is' if len(lacks) == 1 else 'are'} missing: the human's and the "
+                             "robot's parts must be told apart, by demos.human_time and demos.robot_time ([start, "
+                             "end] in s, the file's time) or by a second marker for the robot demonstration "
+                             "(hands.robot)")
+    if entry.human_time[1] > entry.robot_time[0] + 1e-9:
+        raise RecordingError(f"{where}: {same}, but demos.human_time = {list(entry.human_time)} and "
+                             f"demos.robot_time = {list(entry.robot_time)} overlap; with one marker the robot's part "
+                             "must start after the human's ends")
+
+
+def _check_distinct_tracks(human: Track, robot: Track, mapping: RecordingMapping, where: str, t0: float) -> None:
+    """Human and robot tracks that are one movement over most of their time are refused (say how to part them)."""
+    lo, hi = max(human.start, robot.start), min(human.end, robot.end)
+    if hi - lo <= 0.5 * min(human.end - human.start, robot.end - robot.start):
+        return
+    t = human.times[(human.times >= lo) & (human.times <= hi)]
+    if t.size < 2 or np.median(np.linalg.norm(human.sample(t) - robot.sample(t), axis=1)) > SAME_TRACK_M:
+        return
+    raise RecordingError(f"{where}: the human's track ({mapping.human!r}) and the robot's ({mapping.robot!r}) are "
+                         f"the same movement from t = {lo + t0:.2f} to {hi + t0:.2f} s: the human's and the robot's "
+                         "parts must be told apart, by demos.human_time and demos.robot_time ([start, end] in s, the "
+                         "file's time) or by a marker of the robot demonstration tracked over its part only")
 
 
 def snap_to_table(p: np.ndarray) -> np.ndarray:
@@ -457,5 +603,7 @@ def start_bottom(rec: Recording, name: str) -> np.ndarray:
     return snap_to_table(rec.objects[name].start_point())
 
 
-__all__ = ["POSE_WINDOW_S", "SPEED_WINDOW_S", "TABLE_SNAP_M", "RecordedObject", "Recording", "RecordingError",
-           "RecordingSpec", "Track", "cut_recording", "frame_from_markers", "snap_to_table", "start_bottom"]
+__all__ = ["REST_ANGLE_RAD", "REST_RADIUS_M", "ROBUST_K", "SPEED_MEDIAN_S", "SPEED_WINDOW_S", "TABLE_SNAP_M",
+           "RecordedObject", "Recording", "RecordingError", "RecordingSpec", "Track", "bottom_track", "cut_recording",
+           "frame_from_markers", "nearest_rotation", "robust_mean", "robust_mean_rotation", "running_median",
+           "snap_to_table", "start_bottom"]
