@@ -188,7 +188,7 @@ def test_tower_cup_frames_in_the_robot_model_outvote_the_robot_cup_at_the_grasp(
     from scenarios import episode as P
     from scenarios.methods import make_method
 
-    tower = P.resolve_task("tower", str(Path(__file__).parents[1] / "docs/results/varied_robot_cup_setups.json"))
+    tower = P.resolve_task("tower", str(Path(__file__).parents[1] / "studies/setups/varied_robot_cup_setups.json"))
     registered, with_cups = [], []
     for k in (1, 4, 7):
         train, test = P.episode_split(tower, 2, k, "test3", 0)
