@@ -9,7 +9,8 @@ import pytest
 
 import scenarios.episode.execute
 from scenarios import episode as protocol
-from scenarios.tasks.base import _REGISTRY, Task
+from scenarios.tasks import REGISTRY as _REGISTRY
+from scenarios.tasks import Task
 from sim.types import EpisodeResult, HumanReplay, RobotPlan, SceneSpec
 from tpinfer import Demonstration, Frame
 

@@ -204,7 +204,7 @@ def test_workers_pin_blas_to_one_thread(tmp_path, monkeypatch):
 
 
 def test_plan_covers_every_combination_and_skips_positions_a_task_lacks():
-    from scenarios.tasks.base import get_task
+    from scenarios.tasks import get_task
 
     full = plan_sweep(["cuppile", "signature"], ["tp", "promp"], seed=3)
     n = sum(get_task(t).n_positions * get_task(t).n_demos for t in ("cuppile", "signature")) * 2 * 2

@@ -251,7 +251,7 @@ def test_typed_errors_for_bad_input(reach):
 # ------------------------------------------------------------- registry
 def test_tp_gmm_is_registered_with_the_task_frames_and_yaw_only_inference():
     from scenarios import methods
-    from scenarios.tasks.base import get_task
+    from scenarios.tasks import get_task
 
     entry = methods.method_entry("tp-gmm")
     assert entry.help.startswith("TP-GMM + GMR (Calinon 2016)") and "chosen in fit" in entry.help

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from scenarios.bench import median_ms
+from scenarios.bench.run import median_ms
 from tpinfer import Demonstration, Frame, TPInference
 from tpinfer.task_driven import TaskDrivenModel
 from tpinfer.tp_inference import retrieve

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from scenarios.bench import median_ms
+from scenarios.bench.run import median_ms
 from tpinfer import (
     TPGMM,
     Demonstration,

@@ -18,6 +18,7 @@ import time
 import mujoco
 import numpy as np
 
+from sim import predicates as P
 from sim import scene as S
 from sim.episode import Episode, execute_plan
 from sim.robot import pick_place_plan
@@ -84,8 +85,6 @@ def _episode_vs_bare() -> tuple[float, float, float, int, bool]:
     t0 = time.perf_counter()
     Episode(SCENE)  # build alone (a cached compile after the first run), to report its share
     build = time.perf_counter() - t0
-    from sim import predicates as P
-
     res = execute_plan(
         SCENE,
         cuppile_human(),

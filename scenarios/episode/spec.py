@@ -29,7 +29,7 @@ from scenarios.data import source as datasource
 from scenarios.generator.variability import Variability
 from scenarios.layout.setups import load_setups
 from scenarios.methods.spec import MethodSpec
-from scenarios.tasks.base import Task, get_task
+from scenarios.tasks import Task, get_task
 from tpinfer import TPInferError
 
 #: The two tests of the thesis (section 6) and leave-one-position-out.

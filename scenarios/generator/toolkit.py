@@ -10,7 +10,7 @@ module gathers their names:
 * :mod:`scenarios.paths`: minimum-jerk paths through via-points, polylines, chains.
 * :mod:`scenarios.recording`: the human variability, mocap sampling, gripper schedules, the validity shift.
 
-Executing a trajectory in a demonstration's scene is :func:`scenarios.execution.execute_trajectory`
+Executing a trajectory in a demonstration's scene is :func:`scenarios.episode.execute_trajectory`
 (still importable from here).
 """
 
@@ -72,10 +72,3 @@ from scenarios.layout.setups import (  # noqa: F401
     start_spot,
 )
 
-
-def __getattr__(name: str):
-    if name == "execute_trajectory":  # the simulator is imported only when used
-        from scenarios.episode.execute import execute_trajectory
-
-        return execute_trajectory
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -18,7 +18,8 @@ y to the person's left, z up.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+import json
+from dataclasses import asdict, dataclass, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -257,9 +258,6 @@ def load_setups(path: str) -> tuple[Setup, ...]:
     Raises:
         SetupFileError: a missing or unreadable file, not a non-empty list, a missing or wrong field.
     """
-    import json
-    from dataclasses import fields
-
     try:
         with open(path) as fh:
             raw = json.load(fh)

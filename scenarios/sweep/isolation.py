@@ -26,6 +26,7 @@ environment before numpy loads, and :mod:`threadpoolctl`).
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
 import os
 import signal
@@ -39,6 +40,9 @@ from dataclasses import dataclass, field
 from multiprocessing.connection import wait as wait_ready
 from typing import Any
 
+from threadpoolctl import threadpool_limits
+
+from scenarios.episode.record import EpisodeRecord, jsonable
 from tpinfer import TPInferError
 
 #: Default per-episode wall-clock limit in [s] (``--episode-timeout``).
@@ -146,8 +150,6 @@ def signals_interrupt(signums: Iterable[int] = (signal.SIGINT, signal.SIGTERM)) 
 # ---------------------------------------------------------------- results
 def failure_record(reason: str, identity: dict[str, Any], wall_time_s: float = 0.0) -> dict[str, Any]:
     """The complete episode record of a job that failed with ``reason`` (every key, success False)."""
-    from scenarios.episode.record import EpisodeRecord
-
     return EpisodeRecord.failed(reason, wall_time_s=wall_time_s, **identity).to_json()
 
 
@@ -162,8 +164,6 @@ def execute(job: Job, *, here: bool = False) -> dict[str, Any]:
     With ``here`` (no child process), a ``KeyboardInterrupt`` propagates:
     it may be the user's Ctrl-C.
     """
-    from scenarios.episode.record import jsonable
-
     t0 = time.perf_counter()
     try:
         out = job.fn(*job.args, **job.kwargs)
@@ -200,8 +200,6 @@ def pin_blas() -> None:
         return
     for k, v in BLAS_ENV.items():
         os.environ.setdefault(k, v)
-    from threadpoolctl import threadpool_limits
-
     _PINNED.append(threadpool_limits(limits=1))
 
 
@@ -212,8 +210,6 @@ def die_with_parent(parent_pid: int, pdeathsig: bool) -> None:
     """Make this process exit when ``parent_pid`` is no longer its parent (prctl on Linux + a watchdog)."""
     if pdeathsig and sys.platform.startswith("linux"):
         try:
-            import ctypes
-
             libc = ctypes.CDLL(None, use_errno=True)
             libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
         except (OSError, AttributeError):
@@ -456,8 +452,6 @@ def in_process() -> bool:
 
 
 def _run_here(jobs: Iterable[Job]) -> Iterator[tuple[Job, dict[str, Any]]]:
-    from threadpoolctl import threadpool_limits
-
     with threadpool_limits(limits=1):
         for job in jobs:
             yield job, execute(job, here=True)

@@ -26,6 +26,7 @@ is held for the whole sweep, ``--fresh`` and the torn-line repair included.
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import pickle
@@ -35,6 +36,8 @@ from contextlib import closing
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
+
+from tqdm import tqdm
 
 from scenarios import episode as protocol
 from scenarios.episode import EpisodeSpec
@@ -192,8 +195,6 @@ def _run_ray(jobs: Sequence[isolation.Job], workers: int, timeout: float | None)
     ray = _import_ray()
     started = not ray.is_initialized()
     if started:
-        import logging
-
         ray.init(address=os.environ.get("RAY_ADDRESS"), runtime_env={"env_vars": dict(isolation.BLAS_ENV)},
                  log_to_driver=False, logging_level=logging.WARNING)
     remote = ray.remote(num_cpus=1, max_retries=0)(isolation.run_resident)
@@ -228,9 +229,7 @@ def _import_ray() -> Any:
     return ray
 
 
-def _progress(total: int, initial: int, enabled: bool):
-    from tqdm import tqdm
-
+def _progress(total: int, initial: int, enabled: bool) -> tqdm:
     return tqdm(total=total, initial=initial, desc="episodes", unit="ep", file=sys.stderr,
                 disable=not enabled, dynamic_ncols=True, smoothing=0.05)
 

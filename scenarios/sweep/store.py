@@ -20,6 +20,11 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+try:
+    import fcntl
+except ImportError:  # Windows: no advisory locks
+    fcntl = None
+
 from scenarios.episode import KEY_FIELDS, SOURCE_FIELDS, jsonable
 from tpinfer import DataFileError, TPInferError
 
@@ -117,9 +122,7 @@ class FolderLock:
         """Take the lock, or raise :class:`SweepLockedError` at once (never waits)."""
         self.dir.mkdir(parents=True, exist_ok=True)
         fh = open(self.path, "a+")  # noqa: SIM115  (closed in release())
-        try:
-            import fcntl
-        except ImportError:  # Windows: no advisory lock
+        if fcntl is None:  # Windows: no advisory lock
             self._fh = fh
             return self
         try:
@@ -181,9 +184,7 @@ class ResultsWriter:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fh = open(self.path, "ab")  # noqa: SIM115  (closed in close())
-        try:
-            import fcntl
-        except ImportError:  # Windows: no advisory lock
+        if fcntl is None:  # Windows: no advisory lock
             return
         try:
             fcntl.flock(self._fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)

@@ -12,12 +12,19 @@ verdict must satisfy").
 
 from __future__ import annotations
 
+import multiprocessing
 import time
 from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
+
+from scenarios import episode as protocol
+from scenarios.episode import execute_trajectory
+from scenarios.sweep.isolation import blas_env, pin_blas
+from scenarios.tasks import task_names
 
 #: Shift of the shifted oracle, in cup radii.
 SHIFT_RADII = 1.5
@@ -38,8 +45,6 @@ class ValidityJob:
 def jobs_for(tasks: Iterable[str], seed: int = 0, data: str | None = None, positions: Sequence[int] | None = None,
              demos: Sequence[int] | None = None, shift_radii: float = SHIFT_RADII) -> list[ValidityJob]:
     """Every demonstration of ``tasks`` (optionally only ``positions`` / ``demos``) as jobs."""
-    from scenarios import episode as protocol
-
     out = []
     for name in tasks:
         task = protocol.resolve_task(name)
@@ -54,12 +59,6 @@ def jobs_for(tasks: Iterable[str], seed: int = 0, data: str | None = None, posit
 
 def check_one(job: ValidityJob) -> dict:
     """Oracle and shifted oracle of one demonstration -> a plain dict of the outcome."""
-    from threadpoolctl import threadpool_limits
-
-    from scenarios import episode as protocol
-    from scenarios.episode.execute import execute_trajectory
-    from scenarios.tasks import task_names
-
     with threadpool_limits(1):
         task = protocol.resolve_task(job.task)
         demo = protocol.numbered_demos(task, job.position, job.seed, job.data)[job.demo]
@@ -86,10 +85,6 @@ def check_one(job: ValidityJob) -> dict:
 def run_checks(jobs: Sequence[ValidityJob], workers: int = 1) -> Iterator[dict]:
     """The outcomes of ``jobs`` in order (in ``workers`` processes when more than one)."""
     if workers > 1 and len(jobs) > 1:
-        import multiprocessing
-
-        from scenarios.sweep.isolation import blas_env, pin_blas
-
         with blas_env(), ProcessPoolExecutor(max_workers=min(workers, len(jobs)), initializer=pin_blas,
                                              mp_context=multiprocessing.get_context("spawn")) as pool:
             yield from pool.map(check_one, jobs, chunksize=1)

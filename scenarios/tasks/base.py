@@ -3,8 +3,9 @@
 A task is a few hooks (after dm_control composer): its setups, how it
 generates demonstrations from a seed, how a demonstration becomes a scene, a
 human replay and a robot plan for :mod:`sim`, its task point for the error
-metric and its physical success predicates. Register a task with
-:func:`register`; :func:`get_task` finds it by name.
+metric and its physical success predicates, and the facts a method may know
+of its frames (:mod:`scenarios.tasks.facts`). Register a task with
+:func:`register`; :func:`scenarios.tasks.get_task` finds it by name.
 
 This file is the contract between the task files and the evaluation code;
 add hooks freely, rename only with care.
@@ -29,10 +30,16 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
+from scenarios.data import RecordingError, demonstration_from_recording
+from scenarios.generator.paths import MinJerkPath, Via
+from scenarios.generator.toolkit import Variability, placements
+from scenarios.generator.variability import shift_robot
+from scenarios.layout.feasibility import check_reach
 from scenarios.layout.instance import TaskInstance, instance_of
 from scenarios.layout.setups import CUP, DEFAULT_SETUPS
 from scenarios.tasks.facts import TaskFacts
@@ -42,7 +49,7 @@ from tpinfer import Demonstration, NonFiniteError, ParameterError, ShapeError, T
 #: A physical predicate: a function of the finished episode (``sim.episode.Episode``) -> bool.
 Predicate = Callable[..., bool]
 
-_REGISTRY: dict[str, type[Task]] = {}
+REGISTRY: dict[str, type[Task]] = {}
 
 
 class UnknownTaskError(TPInferError, KeyError):
@@ -54,48 +61,8 @@ class UnknownTaskError(TPInferError, KeyError):
 
 def register(cls: type[Task]) -> type[Task]:
     """Class decorator: make a task available to :func:`get_task` under ``cls.name``."""
-    _REGISTRY[cls.name] = cls
+    REGISTRY[cls.name] = cls
     return cls
-
-
-def load_task_file(path: str) -> list[str]:
-    """Import a task file outside this package (its ``@register`` classes join the registry).
-
-    Returns the names it registered. A new task is one file: put it in
-    ``scenarios/tasks/`` to have it always, or load it from anywhere with this.
-
-    Raises:
-        UnknownTaskError: the file does not exist, fails to import or registers no task.
-    """
-    from scenarios.plugins import import_user_module
-
-    task_names()  # the built-in tasks first
-    before = set(_REGISTRY)
-    try:
-        import_user_module(str(path), UnknownTaskError, what="task")
-    except UnknownTaskError:
-        raise
-    except Exception as exc:
-        raise UnknownTaskError(f"task file {path!r}: importing it raised {type(exc).__name__}: {exc}") from None
-    new = sorted(set(_REGISTRY) - before)
-    if not new and not any(getattr(c, "__module__", "").startswith("tpinfer_user_") for c in _REGISTRY.values()):
-        raise UnknownTaskError(f"task file {path!r} registers no task; decorate its Task class with @register")
-    return new
-
-
-def task_names() -> list[str]:
-    """Names of all registered tasks, sorted."""
-    from scenarios import tasks as _pkg  # noqa: F401  (imports every task file)
-
-    return sorted(_REGISTRY)
-
-
-def get_task(name: str) -> Task:
-    """A new instance of the task ``name``, or :class:`UnknownTaskError`."""
-    names = task_names()
-    if name not in _REGISTRY:
-        raise UnknownTaskError(f"unknown task {name!r}; choose one of {', '.join(names)}")
-    return _REGISTRY[name]()
 
 
 class Task(ABC):
@@ -216,8 +183,6 @@ class ViaPointTask(Task):
         Raises:
             scenarios.demos.UnreachableSetupError: a target is out of reach or off the table.
         """
-        from scenarios.generator.toolkit import Variability
-
         if not isinstance(rng, np.random.Generator):
             raise ParameterError(f"{self.name}: rng must be a numpy.random.Generator (np.random.default_rng(seed)), "
                                  f"got {type(rng).__name__}")
@@ -233,8 +198,6 @@ class ViaPointTask(Task):
 
     def draw_placements(self, setup, rng: np.random.Generator) -> list:
         """The object frames of the ``n_demos`` demonstrations (:func:`scenarios.demos.placements`)."""
-        from scenarios.generator.toolkit import placements
-
         return placements(setup, rng, yaw_offset=self.yaw_offset, yaw_spread=self.yaw_spread,
                           count=self.n_demos)
 
@@ -298,8 +261,6 @@ class ViaPointTask(Task):
         is given, blended in and out smoothly over the instance's
         ``shift_window`` (:func:`scenarios.recording.shift_robot`).
         """
-        from scenarios.generator.variability import shift_robot
-
         shifted, _ = shift_robot(demo.robot, instance_of(demo).shift_window, distance, rng, direction=direction)
         return shifted
 
@@ -316,8 +277,6 @@ class ViaPointTask(Task):
     def recording_spec(self):
         """:attr:`recording` with the task's inferred frames (its object frames but those placed at recorded
         objects), or None when the task cannot import recordings."""
-        from dataclasses import replace
-
         if self.recording is None:
             return None
         frames = tuple(f for f in self.facts.objects() if f not in dict(self.recording.object_frames))
@@ -336,9 +295,6 @@ class ViaPointTask(Task):
             scenarios.recordings.RecordingError: the recording lacks what the task needs (names what to add).
             scenarios.feasibility.UnreachableSetupError: the robot movement is out of the Jaco's reach.
         """
-        from scenarios.data import RecordingError, demonstration_from_recording
-        from scenarios.layout.feasibility import check_reach
-
         if rec.task != self.name:
             raise RecordingError(f"{rec.where}: a recording of {rec.task!r} cannot become a {self.name!r} "
                                  "demonstration")
@@ -361,8 +317,6 @@ def withdrawal(last: np.ndarray, setup, duration: float, rate_hz: float = 100.0)
     back left the resting hand within 4-8 mm of the robot's path in the setups
     where the human sits at the table's short end, positions 4 and 5.)
     """
-    from scenarios.generator.paths import MinJerkPath, Via
-
     away = setup.human_frame.apply(HAND_REST)
     path = MinJerkPath([Via(last, stop=True), Via(away, stop=True, time=duration)], speed=1.0)
     n = max(int(duration * rate_hz), 2)

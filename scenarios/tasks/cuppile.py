@@ -22,6 +22,7 @@ from scenarios.generator import toolkit as D
 from scenarios.layout.instance import CarrySpan, ObjectSpec, TaskInstance
 from scenarios.tasks.base import Predicate, ViaPointTask, demonstration, register
 from scenarios.tasks.facts import TaskFacts, obj, seat, start
+from sim import predicates as P
 from sim.constants import GRIPPER_CLOSE_S, GRIPPER_OPEN_S, PREGRASP_HEIGHT
 from tpinfer import Demonstration, Frame
 
@@ -126,8 +127,6 @@ class Cuppile(ViaPointTask):
         return demonstration(human, robot, D.gripper_schedule(rev["robot_grasp"], rev["robot_release"]), inst)
 
     def predicates(self, demo: Demonstration) -> dict[str, Predicate]:
-        from sim import predicates as P
-
         return {
             "stacked": lambda ep: P.resting_on(ep, "cup_r", "cup_h"),
             "upright": lambda ep: P.upright(ep, "cup_r"),

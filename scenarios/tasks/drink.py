@@ -37,6 +37,7 @@ from scenarios.generator import toolkit as D
 from scenarios.layout.instance import CarrySpan, ObjectSpec, TaskInstance
 from scenarios.tasks.base import Predicate, ViaPointTask, demonstration, register
 from scenarios.tasks.facts import TaskFacts, obj, seat
+from sim import predicates as P
 from sim.constants import GRIPPER_CLOSE_S, PREGRASP_HEIGHT
 from tpinfer import Demonstration
 
@@ -165,8 +166,6 @@ class Drink(ViaPointTask):
         return demonstration(human, robot, D.gripper_schedule(rev["robot_grasp"], None), inst)
 
     def predicates(self, demo: Demonstration) -> dict[str, Predicate]:
-        from sim import predicates as P
-
         return {
             "lifted_and_held": lambda ep: P.lifted_and_held(ep, "cup", LIFT_MIN, HOLD_S),
             "centred_in_hand": lambda ep: P.held_centred(ep, "cup"),

@@ -47,6 +47,7 @@ from scenarios.generator import toolkit as D
 from scenarios.layout.instance import ObjectSpec, TaskInstance
 from scenarios.tasks.base import Predicate, ViaPointTask, demonstration, register
 from scenarios.tasks.facts import TaskFacts, obj, seat
+from sim import predicates as P
 from sim.constants import TRACE_MAX_TOL, TRACE_MEAN_TOL
 from tpinfer import Demonstration
 
@@ -181,8 +182,6 @@ class Signature(ViaPointTask):
         return {"signature": signature_world(demo)}
 
     def predicates(self, demo: Demonstration) -> dict[str, Predicate]:
-        from sim import predicates as P
-
         reference = signature_world(demo)
         return {"signature": lambda ep: P.trace_matches(ep, reference, mean_tol=TRACE_MEAN_TOL,
                                                         max_tol=TRACE_MAX_TOL)}

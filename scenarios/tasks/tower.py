@@ -26,6 +26,7 @@ from scenarios.generator import toolkit as D
 from scenarios.layout.instance import CarrySpan, ObjectSpec, TaskInstance
 from scenarios.tasks.base import Predicate, ViaPointTask, demonstration, register
 from scenarios.tasks.facts import TaskFacts, obj, part, seat, start
+from sim import predicates as P
 from sim.constants import GRIPPER_CLOSE_S, GRIPPER_OPEN_S, PREGRASP_HEIGHT
 from tpinfer import Demonstration, Frame
 
@@ -167,6 +168,4 @@ class Tower(ViaPointTask):
         D.check_reach(setup, robot, f"the robot movement of demonstration {k}")
 
     def predicates(self, demo: Demonstration) -> dict[str, Predicate]:
-        from sim import predicates as P
-
         return {"bridging": lambda ep: P.bridging(ep, "cup_r", "cup1", "cup2")}
