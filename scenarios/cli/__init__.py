@@ -13,14 +13,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from scenarios.cli import data, episode, info, sweep
+from scenarios.cli import data, episode, info, report, study, sweep
 from scenarios.cli.args import PROG, Parser, UsageError
 from scenarios.sweep.isolation import Interrupted, describe_base_exception, signals_interrupt
 from sim.errors import SimError
 from tpinfer import TPInferError, __version__
 
 #: The subcommand families, in the order ``--help`` lists them.
-FAMILIES = (episode, data, sweep, info)
+FAMILIES = (episode, data, sweep, info, report, study)
 
 
 def build_parser() -> argparse.ArgumentParser:

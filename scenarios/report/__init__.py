@@ -35,8 +35,10 @@ from scenarios.report.stats import (
     StatsError,
     compare_pair,
     comparison_sentence,
+    episode_key,
     mcnemar_exact,
     paired_comparisons,
+    paired_errors,
     wilson_interval,
 )
 from scenarios.report.summary import (
@@ -60,9 +62,9 @@ from scenarios.report.summary import (
 )
 
 __all__ = ["ALPHA", "METHOD_ORDER", "METRICS", "METRIC_LABEL", "MODEL_METHODS", "PAIR_KEYS", "PROTO_LABEL",
-           "TASK_POINT_NAME", "THESIS", "Z95", "StatsError", "compare_pair", "comparison_lines", "comparison_sentence",
-           "extrapolation", "extrapolation_lines", "failure_reason", "find_comparison", "make_plots", "mcnemar_exact",
-           "method_color", "methods_of", "ordering_sentence", "orderings", "paired_comparisons", "physics_sentences",
-           "plot_boxes", "plot_jerk", "plot_model", "plot_robustness", "plot_success", "rate_text", "render_markdown",
-           "robustness", "robustness_lines", "summarize", "swept_value", "varied_label", "wilson_interval",
-           "write_report"]
+           "StatsError", "TASK_POINT_NAME", "THESIS", "Z95", "compare_pair", "comparison_lines", "comparison_sentence",
+           "episode_key", "extrapolation", "extrapolation_lines", "failure_reason", "find_comparison", "make_plots",
+           "mcnemar_exact", "method_color", "methods_of", "ordering_sentence", "orderings", "paired_comparisons",
+           "paired_errors", "physics_sentences", "plot_boxes", "plot_jerk", "plot_model", "plot_robustness",
+           "plot_success", "rate_text", "render_markdown", "robustness", "robustness_lines", "summarize",
+           "swept_value", "varied_label", "wilson_interval", "write_report"]

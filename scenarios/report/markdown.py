@@ -10,7 +10,7 @@ when the records carry them.
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -73,14 +73,21 @@ def comparison_lines(summary: dict[str, Any]) -> list[str]:
         return ["No two methods ran on the same episodes."]
     lines = ["Each pair of methods on the episodes both ran (same task, position, demonstration, protocol, "
              "seed): n pairs, the discordant counts (A succeeded and B failed, and the reverse) and the "
-             "two-sided exact McNemar p-value (binomial test on the discordant pairs).", "",
-             "| task | protocol | A | B | n | A rate | B rate | A only | B only | p | verdict |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        lines.append(f"| {r['task']} | {PROTO_LABEL.get(r['protocol'], r['protocol'])} | {r['a']} | {r['b']} "
-                     f"| {r['n']} | {r['a_success'] / r['n']:.2f} | {r['b_success'] / r['n']:.2f} "
-                     f"| {r['a_only']} | {r['b_only']} | {r['p_value']:.3g} | {comparison_sentence(r)} |")
-    return lines
+             "two-sided exact McNemar p-value (binomial test on the discordant pairs).", "", *COMPARISON_HEAD]
+    return lines + [comparison_row(r) for r in rows]
+
+
+#: The header of a table of paired comparisons (:func:`comparison_row`).
+COMPARISON_HEAD: tuple[str, str] = ("| task | protocol | A | B | n | A rate | B rate | A only | B only | p | verdict |",
+                                    "|---|---|---|---|---|---|---|---|---|---|---|")
+
+
+def comparison_row(r: dict[str, Any], task: str | None = None, a: str | None = None, b: str | None = None) -> str:
+    """One row of a table of paired comparisons (:func:`scenarios.report.stats.paired_comparisons`' row);
+    ``task``, ``a``, ``b``: how to show the task and the methods (default: as named)."""
+    return (f"| {task or r['task']} | {PROTO_LABEL.get(r['protocol'], r['protocol'])} | {a or r['a']} "
+            f"| {b or r['b']} | {r['n']} | {r['a_success'] / r['n']:.2f} | {r['b_success'] / r['n']:.2f} "
+            f"| {r['a_only']} | {r['b_only']} | {r['p_value']:.3g} | {comparison_sentence(r)} |")
 
 
 def _table_head(title: str, caption: str, columns: Sequence[str]) -> list[str]:
@@ -136,6 +143,24 @@ def _mean(summary: dict[str, Any], task: str, method: str, proto: str, metric: s
     return summary.get("tasks", {}).get(task, {}).get(method, {}).get(proto, {}).get(metric, {}).get("mean")
 
 
+def thesis_lines(summary: dict[str, Any], tp: str = "tp", promp: str = "promp",
+                 task_label: Callable[[str], str] = str) -> list[str]:
+    """The table of the thesis' means beside ours (DESIGN.md, "The thesis in numbers"), [m]; ``tp`` and
+    ``promp``: the methods of the summary that stand for TP-inference and ProMP."""
+    lines = ["| task | metric | thesis TP T1 | ours TP T1 | thesis ProMP T1 | ours ProMP T1 "
+             "| thesis TP T2 | ours TP T2 | thesis ProMP T2 | ours ProMP T2 |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for task, metrics in THESIS.items():
+        for metric, vals in metrics.items():
+            name = TASK_POINT_NAME.get(task, "task-point error") if metric == "task_error_m" else "trajectory RMSE"
+            cells = []
+            for proto in ("test1", "test2"):
+                for thesis_name, ours in (("tp", tp), ("promp", promp)):
+                    cells += [_fmt(vals[(thesis_name, proto)]), _fmt(_mean(summary, task, ours, proto, metric))]
+            lines.append(f"| {task_label(task)} | {name} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def render_markdown(summary: dict[str, Any], plots: dict[str, str], *, command: str | None = None,
                     wall_time_s: float | None = None) -> str:
     """The text of ``report.md``."""
@@ -161,18 +186,7 @@ def render_markdown(summary: dict[str, Any], plots: dict[str, str], *, command: 
             cells = [rate_text(protos.get(proto), counts=True) for proto in columns]
             lines.append(f"| {task} | {m} | " + " | ".join(cells) + " |")
     lines += ["", "## Paired comparisons (exact McNemar test)", ""] + comparison_lines(summary)
-    lines += ["", "## Beside the thesis (mean over positions, metres)", "",
-              "| task | metric | thesis TP T1 | ours TP T1 | thesis ProMP T1 | ours ProMP T1 "
-              "| thesis TP T2 | ours TP T2 | thesis ProMP T2 | ours ProMP T2 |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
-    for task, metrics in THESIS.items():
-        for metric, vals in metrics.items():
-            name = TASK_POINT_NAME.get(task, "task-point error") if metric == "task_error_m" else "trajectory RMSE"
-            cells = []
-            for proto in ("test1", "test2"):
-                for m in ("tp", "promp"):
-                    cells += [_fmt(vals[(m, proto)]), _fmt(_mean(summary, task, m, proto, metric))]
-            lines.append(f"| {task} | {name} | " + " | ".join(cells) + " |")
+    lines += ["", "## Beside the thesis (mean over positions, metres)", ""] + thesis_lines(summary)
     lines += ["", "## Ordering of TP-inference and ProMP against the thesis", ""]
     rows = orderings(summary)
     lines += [ordering_sentence(r) for r in rows]
@@ -237,5 +251,5 @@ def write_report(results: Sequence[dict[str, Any]], out_dir: str | Path, *, seed
     return paths
 
 
-__all__ = ["comparison_lines", "extrapolation_lines", "ordering_sentence", "physics_sentences", "render_markdown",
-           "robustness_lines", "write_report"]
+__all__ = ["COMPARISON_HEAD", "comparison_lines", "comparison_row", "extrapolation_lines", "ordering_sentence",
+           "physics_sentences", "render_markdown", "robustness_lines", "thesis_lines", "write_report"]

@@ -11,6 +11,10 @@
   ``min(1, 2 P(X <= min(b, c)))``.
 - :func:`paired_comparisons`: every pair of methods on the episodes both ran,
   paired by (task, position, demo, protocol, seed).
+- :func:`paired_errors`: the errors behind the successes, paired the same way
+  (and by the demonstrations' source: ``--vary``, ``--observe``, ...): both
+  medians, in how many pairs one is lower, and the two-sided Wilcoxon
+  signed-rank p-value (scipy).
 """
 
 from __future__ import annotations
@@ -21,6 +25,10 @@ from collections.abc import Sequence
 from itertools import combinations
 from typing import Any
 
+import numpy as np
+from scipy.stats import wilcoxon
+
+from scenarios.episode.spec import SOURCE_FIELDS
 from tpinfer import TPInferError
 
 #: z of a two-sided 95 % interval, Φ⁻¹(0.975).
@@ -127,6 +135,38 @@ def paired_comparisons(results: Sequence[dict[str, Any]], alpha: float = ALPHA,
     return rows
 
 
+def episode_key(result: dict[str, Any]) -> tuple:
+    """What identifies a record's episode across methods: :data:`PAIR_KEYS` and the demonstrations' source
+    (``data``, ``setups``, ``vary``, ``observe``, ``replan_hz``; ``observe`` None as 1.0)."""
+    source = tuple(1.0 if k == "observe" and result.get(k) is None else result.get(k) for k in SOURCE_FIELDS)
+    return tuple(result.get(k) for k in PAIR_KEYS) + source
+
+
+def paired_errors(results: Sequence[dict[str, Any]], a: str, b: str,
+                  metric: str = "task_error_m") -> list[dict[str, Any]]:
+    """``metric`` of methods ``a`` and ``b`` on the episodes both ran with a value, per task and protocol.
+
+    Each row: ``task``, ``protocol``, ``a``, ``b``, ``n`` pairs, ``a_median``, ``b_median`` (in the
+    metric's unit), ``a_lower`` (pairs where ``a``'s value is below ``b``'s), ``b_lower`` and
+    ``p_value`` (two-sided Wilcoxon signed-rank; 1.0 when every pair is equal).
+    """
+    values: dict[str, dict[tuple, float]] = {a: {}, b: {}}
+    for r in results:
+        if r.get("method") in values and r.get(metric) is not None:
+            values[r["method"]][episode_key(r)] = float(r[metric])
+    groups: dict[tuple[str, str], list[tuple[float, float]]] = defaultdict(list)
+    for key in sorted(set(values[a]) & set(values[b]), key=str):
+        groups[(key[0], key[3])].append((values[a][key], values[b][key]))
+    rows = []
+    for (task, proto), pairs in sorted(groups.items(), key=str):
+        x, y = np.array(pairs).T
+        p = float(wilcoxon(x, y).pvalue) if np.any(x != y) else 1.0
+        rows.append({"task": task, "protocol": proto, "a": a, "b": b, "n": len(pairs),
+                     "a_median": float(np.median(x)), "b_median": float(np.median(y)),
+                     "a_lower": int(np.sum(x < y)), "b_lower": int(np.sum(y < x)), "p_value": p})
+    return rows
+
+
 def comparison_sentence(row: dict[str, Any], alpha: float = ALPHA, names: dict[str, str] | None = None) -> str:
     """The verdict of a :func:`paired_comparisons` row in words (``names``: display names of methods)."""
     p = row["p_value"]
@@ -136,5 +176,5 @@ def comparison_sentence(row: dict[str, Any], alpha: float = ALPHA, names: dict[s
     return f"{(names or {}).get(better, better)} succeeds more often (p = {p:.3g})"
 
 
-__all__ = ["ALPHA", "PAIR_KEYS", "StatsError", "Z95", "compare_pair", "comparison_sentence", "mcnemar_exact",
-           "paired_comparisons", "wilson_interval"]
+__all__ = ["ALPHA", "PAIR_KEYS", "StatsError", "Z95", "compare_pair", "comparison_sentence", "episode_key",
+           "mcnemar_exact", "paired_comparisons", "paired_errors", "wilson_interval"]
