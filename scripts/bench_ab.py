@@ -3,7 +3,7 @@
     git worktree add /tmp/base 78ea104
     python scripts/bench_ab.py /tmp/base .          # baseline first, then the candidate
 
-The bench's predict calls (``scenarios.bench_methods``' data: 9 demonstrations, T = 200) are
+The bench's predict calls (``scenarios.bench.methods``' data: 9 demonstrations, T = 200) are
 built from each checkout's own ``tpinfer`` and ``scenarios`` (imported one after the other).
 Every round times 20 calls of every key for the baseline and then for the candidate, so both see
 the same machine state; printed per key: the median over rounds of each [ms] and the median of
@@ -14,6 +14,7 @@ between runs of ``tpinfer-sim bench``, the ratio within a round far less.
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 import time
 
@@ -22,13 +23,16 @@ from threadpoolctl import threadpool_limits
 
 
 def load(root: str):
-    """``tpinfer`` and ``scenarios.bench_methods`` imported from the checkout at ``root``."""
+    """``tpinfer`` and the bench's data module imported from the checkout at ``root`` (``scenarios.bench.methods``;
+    ``scenarios.bench_methods`` in a checkout from before the wings)."""
     for name in [k for k in sys.modules if k.split(".")[0] in ("tpinfer", "scenarios")]:
         del sys.modules[name]
     sys.path.insert(0, root)
     try:
-        import scenarios.bench_methods as bm
-
+        try:
+            bm = importlib.import_module("scenarios.bench.methods")
+        except ModuleNotFoundError:
+            bm = importlib.import_module("scenarios.bench_methods")
         import tpinfer
     finally:
         sys.path.pop(0)

@@ -150,7 +150,7 @@ def test_tower_error_budget_the_yaw_of_the_pair_does_not_move_the_release():
 
     from scenarios.tasks import get_task
 
-    path = Path(__file__).resolve().parents[1] / "scripts" / "frame_error_budget.py"
+    path = Path(__file__).resolve().parents[1] / "studies" / "frame_error_budget" / "frame_error_budget.py"
     spec = importlib.util.spec_from_file_location("frame_error_budget", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

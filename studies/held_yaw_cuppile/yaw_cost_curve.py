@@ -1,6 +1,7 @@
 """How much a human movement says about a task frame's yaw: tp-ml's cost curve for one Test 2 episode.
 
-    python scripts/yaw_cost_curve.py [--task cuppile] [--seed 2] [--position 2] [--demo 2] [--frame object]
+    python studies/held_yaw_cuppile/yaw_cost_curve.py [--task cuppile] [--seed 2] [--position 2] [--demo 2] \
+        [--frame object]
 
 No physics: ``tp-ml`` is fitted on the episode's training demonstrations and the
 held-out human movement is aligned as its prediction aligns it; then the

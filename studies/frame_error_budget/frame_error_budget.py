@@ -1,6 +1,7 @@
 """Where a TP method's task-point error comes from: the retrieval itself, or the inferred frame's origin or yaw.
 
-    python scripts/frame_error_budget.py [--task tower] [--method tp-ml] [--frame object] [--seeds 0,1]
+    python studies/frame_error_budget/frame_error_budget.py [--task tower] [--method tp-ml] [--frame object] \
+        [--seeds 0,1]
 
 No physics: for every Test 2 episode (each demonstration held out of its position's set)
 the method is fitted on the others and predicts the held-out robot movement from its

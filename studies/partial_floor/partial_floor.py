@@ -1,8 +1,8 @@
 """What a TP partial-observation prediction costs besides its global yaw search (under ``tp_partial_predict_ms``).
 
-    python scripts/partial_floor.py [--calls 300]
+    python studies/partial_floor/partial_floor.py [--calls 300]
 
-The bench's partial call (``scenarios.bench_methods``' data: 9 demonstrations, T = 200, the first
+The bench's partial call (``scenarios.bench.methods``' data: 9 demonstrations, T = 200, the first
 70 % of the test movement, phase estimated, tp-planar as registered) is timed (median of 9 x 50
 calls), then profiled (cProfile, ``--calls`` calls): printed are the median [ms], the share of
 the profiled time spent in the planar yaw search (``tpinfer.tp_partial``'s ``_yaw_search``, found

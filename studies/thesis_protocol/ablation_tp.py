@@ -19,7 +19,7 @@ The figure is the median task-point error [mm], ``task_point_error(pred.robot,
 test.robot, task.task_point(test))``, over all positions, seeds and
 demonstrations. A second table gives the λ the rule chose per task.
 
-    PYTHONPATH=. python scripts/ablation_tp.py [--seeds 0,1,2] [--tasks ...] [--workers 2] [--out table.md]
+    python studies/thesis_protocol/ablation_tp.py [--seeds 0,1,2] [--tasks ...] [--workers 2] [--out table.md]
 """
 
 from __future__ import annotations
@@ -67,6 +67,9 @@ def run_unit(args: tuple[str, int, int]) -> tuple[list[tuple], list[tuple]]:
     task_name, seed, position = args
     task = get_task(task_name)
     demos = protocol.demonstrations(task, position, seed)
+    # the thesis' TP model: the human's seat and the objects, the robot's seat and the objects (task facts)
+    human_frames = (task.facts.seat("human"), *task.facts.objects())
+    robot_frames = (task.facts.seat("robot"), *task.facts.objects())
     errors, lambdas = [], []
     with threadpool_limits(limits=1):
         for proto in PROTOCOLS:
@@ -75,7 +78,7 @@ def run_unit(args: tuple[str, int, int]) -> tuple[list[tuple], list[tuple]]:
                 train = train if train is not None else protocol.split(demos, held, proto)[0]
                 tests = list(range(1, len(demos) + 1)) if held is None else [held]
                 for cfg in configs():
-                    m = TPInference(human_frames=task.human_frames, robot_frames=task.robot_frames,
+                    m = TPInference(human_frames=human_frames, robot_frames=robot_frames,
                                     **model_options(*cfg)).fit(train)
                     if cfg[1] == AUTO or cfg[2] == AUTO:
                         scale = m.reg_choice_.scale
@@ -85,7 +88,7 @@ def run_unit(args: tuple[str, int, int]) -> tuple[list[tuple], list[tuple]]:
                         seats = protocol.known_frames(task, test)
                         for mode in FRAMES:
                             known = seats if mode == "inferred" else {**seats, **{
-                                n: test.frames[n] for n in task.human_frames if n in test.frames}}
+                                n: test.frames[n] for n in human_frames if n in test.frames}}
                             pred = m.predict(test.human, known_frames=known)
                             err = task_point_error(pred.robot, test.robot, int(task.task_point(test)))
                             errors.append((task_name, proto, cfg, mode, 1e3 * err))
@@ -169,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
             "demonstrations 1-9; T1 = Test 1, T2 = Test 2 (held out).", "",
             *error_table(errors, tasks), "", "## λ chosen by the rule (`tp-planar`: yaw-only, reg='auto')", "",
             *lambda_table(lambdas, tasks), "", f"Wall time {wall:.0f} s on {args.workers} worker(s).", "",
-            "Regenerate: `PYTHONPATH=. python scripts/ablation_tp.py " + " ".join(argv or sys.argv[1:]) + "`"]
+            "Regenerate: `python studies/thesis_protocol/ablation_tp.py " + " ".join(argv or sys.argv[1:]) + "`"]
     out = "\n".join(text) + "\n"
     print(out)
     if args.out:

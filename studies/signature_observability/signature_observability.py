@@ -1,9 +1,9 @@
 """Can the Signature paper's pose be seen in the human movement? (DESIGN.md, "What a verdict must satisfy").
 
-    python scripts/signature_observability.py [--seeds 0,1,2] [--method tp-planar]
+    python studies/signature_observability/signature_observability.py [--seeds 0,1,2] [--method tp-planar]
 
 For every seed and each of the nine demonstrations, Test 2 (fit on the other
-eight, :func:`scenarios.protocol.split`): fit ``--method`` and predict with the
+eight, :func:`scenarios.episode.split`): fit ``--method`` and predict with the
 seats as known frames, then compare the inferred object frame with the true
 one:
 

@@ -1,13 +1,13 @@
 """Held-out accuracy of prediction from a partial human movement, per method, task and observed fraction.
 
-    python scripts/partial_accuracy.py [--tasks cuppile,drink] [--methods tp-planar,tp-em,promp]
+    python studies/partial_accuracy/partial_accuracy.py [--tasks cuppile,drink] [--methods tp-planar,tp-em,promp]
                                        [--observe 0.5,0.7,0.9,1.0] [--seeds 3] [--positions 1-5]
 
 No physics: for every Test 2 episode (each demonstration held out of its
 position's set) the method is fitted on the others and given the held-out
 human movement up to the observed fraction, sampled at
 ``scenarios.methods.PARTIAL_RATE_HZ`` as in an online episode
-(:func:`scenarios.online.human_prefix`); at 1.0 the whole movement on its T
+(:func:`scenarios.episode.online.human_prefix`); at 1.0 the whole movement on its T
 steps (today's protocol). Prints the median and 90th percentile of the
 task-point error [mm] and the median |phase error| (the method's phase
 estimate against the true fraction), over all episodes.

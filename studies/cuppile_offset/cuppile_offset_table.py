@@ -10,7 +10,7 @@ release. Success: the cup rests on the support (sim.predicates.resting_on:
 touching, centre within the support's radius, upright, off the table) and is
 static after 2 s of settling.
 
-    python scripts/cuppile_offset_table.py [--trials 10] [--seed 0] [--no-compensate]
+    python studies/cuppile_offset/cuppile_offset_table.py [--trials 10] [--seed 0] [--no-compensate]
 
 The prototype's table (DESIGN.md): 0-2 cm 10/10, 2.5 cm 8/10, 3 cm 4/10, 4 cm 0/10.
 """

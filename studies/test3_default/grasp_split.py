@@ -1,6 +1,6 @@
 """Why Test 3 misses the robot's cup at a setup whose cup spot training never showed: the product's split, measured.
 
-    python scripts/grasp_split.py [--task cuppile] [--position 1] [--seed 0] [--method tp-em]
+    python studies/test3_default/grasp_split.py [--task cuppile] [--position 1] [--seed 0] [--method tp-em]
 
 Fits the method as registered on the other positions (``test3``), then, at the grasp step of the
 robot model (the training demonstrations' mean ``robot_grasp`` event), prints for every robot-model

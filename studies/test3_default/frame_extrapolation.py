@@ -1,9 +1,9 @@
 """Which stored episodes ask a TP model to extrapolate, and how they ended: unseen frame relations against success.
 
-    python scripts/frame_extrapolation.py docs/results/test3/results.jsonl
+    python studies/test3_default/frame_extrapolation.py studies/test3_default/results.jsonl
 
 For every record (generator records), the episode's training demonstrations are built again
-(``scenarios.protocol.episode_split``, no fit) and every pair of the frames a TP robot model
+(``scenarios.episode.episode_split``, no fit) and every pair of the frames a TP robot model
 reads (``robot``, ``robot_cup`` where the task has it, ``object``) is checked with
 :class:`tpinfer.frame_relations.FrameRelation`: does the test demonstration's relative pose of
 the pair depart from the training ones beyond anything training showed (``unseen``)? The true

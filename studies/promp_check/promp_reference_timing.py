@@ -1,7 +1,7 @@
 """Compare tpinfer's InteractionProMP with ProMP conditioning built on the published ``movement_primitives``.
 
     pip install movement-primitives   # not a project dependency; only for this script
-    python scripts/promp_reference_timing.py [--repeats 200]
+    python studies/promp_check/promp_reference_timing.py [--repeats 200]
 
 Same data (9 synthetic interactions x 200 steps, human and robot stacked to
 6 dimensions), same basis (``movement_primitives``' normalised RBFs, 15 per

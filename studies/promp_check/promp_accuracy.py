@@ -1,6 +1,6 @@
 """Held-out accuracy of the benchmark methods on synthetic interactions (and optionally the task demos).
 
-    python scripts/promp_accuracy.py [--seeds 5] [--tasks]
+    python studies/promp_check/promp_accuracy.py [--seeds 5] [--tasks]
 
 Prints, for each data set, the median over seeds of the mean trajectory RMSE
 [m] of: the training mean (no inference), the interaction ProMP with K = 1 and
@@ -13,7 +13,7 @@ Data sets:
   linearly related to the human's goal, with an arc), 2 mm noise;
 - ``two``: 18 demonstrations, two patterns (human goals 40 cm apart, different
   human-to-robot relations), Test 2 on 10 fresh demonstrations;
-- ``--tasks``: the task generator's demonstrations (``scenarios.protocol``),
+- ``--tasks``: the task generator's demonstrations (``scenarios.episode``),
   position 1 of each task, Test 2.
 """
 
