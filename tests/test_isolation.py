@@ -66,7 +66,7 @@ def test_a_bad_episode_is_a_failure_record_and_the_sweep_finishes(tmp_path, faul
     specs = _specs(n_demos=3, methods=("tp", fault))
     assert len(specs) == 12
     t0 = time.monotonic()
-    timeout = 5.0 if fault == "sleep" else 120.0  # a healthy episode never nears it, even on a loaded machine
+    timeout = 5.0 if fault == "sleep" else 120.0  # the episode's own time: a worker's start-up does not count
     res = run_sweep(specs, tmp_path, workers=workers, progress=False, episode_fn=faulty_episode,
                     episode_timeout=timeout)
     elapsed = time.monotonic() - t0
@@ -76,7 +76,7 @@ def test_a_bad_episode_is_a_failure_record_and_the_sweep_finishes(tmp_path, faul
     assert bad[0]["failure"] == FAULTS[fault] and bad[0]["success"] is False
     assert bad[0]["rmse_m"] is None and bad[0]["video"] is None and bad[0]["episode_seed"] is not None
     if fault == "sleep":
-        assert elapsed < 5.0 + 15.0, elapsed  # the timeout, two worker starts on a busy machine
+        assert elapsed < 600.0, elapsed  # the hung episode (an hour's sleep) was cut, whatever the machine's load
 
 
 def test_keyboard_interrupt_raised_by_a_method_is_its_failure(tmp_path):

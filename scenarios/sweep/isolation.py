@@ -51,6 +51,10 @@ DEFAULT_TIMEOUT_S: float = 600.0
 #: How often a child checks that its parent is alive, in [s].
 WATCHDOG_PERIOD_S: float = 1.0
 
+#: How long a fresh child may take to start (import the project: seconds on a busy machine) before the
+#: episode handed to it counts as timed out, in [s]; the episode's own timeout counts from its "ready".
+START_TIMEOUT_S: float = 300.0
+
 #: How long a finished sweep waits for an idle child to exit before killing it, in [s].
 STOP_GRACE_S: float = 2.0
 
@@ -71,6 +75,10 @@ _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 #: What a child sends when it has received (unpickled) a job and starts running it.
 _STARTED = "started"
+#: What a child sends once it is set up (the project imported), before it waits for its first job: a job
+#: handed to a child still starting counts its time from here, so a slow start on a busy machine never
+#: eats into the episode's timeout.
+_READY = "ready"
 
 
 class IsolationError(TPInferError, ValueError):
@@ -237,6 +245,7 @@ def child_main(conn: Any, parent_pid: int, pdeathsig: bool) -> None:
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, signal.SIG_IGN)
     pin_blas()
+    conn.send(_READY)
     while True:
         try:
             job = conn.recv()
@@ -280,6 +289,7 @@ class Worker:
         self.conn: Any = None
         self.job: Job | None = None
         self.started = 0.0
+        self.ready = False
 
     def start(self) -> None:
         """Start a fresh child process."""
@@ -290,7 +300,7 @@ class Worker:
         with blas_env():
             proc.start()
         child_conn.close()
-        self.proc, self.conn, self.job = proc, parent_conn, None
+        self.proc, self.conn, self.job, self.ready = proc, parent_conn, None, False
 
     def submit(self, job: Job) -> None:
         """Hand ``job`` to the child (a child that died while idle is replaced first)."""
@@ -304,13 +314,13 @@ class Worker:
     def deadline(self) -> float | None:
         """Monotonic time in [s] at which the running job times out (None: no limit or idle).
 
-        Counted from the child's "started" message (before it, from the
-        hand-over: a child that hangs while importing the job's code times
-        out too).
+        Counted from the child's latest "ready" or "started" message; before a fresh child is ready,
+        from the hand-over with at least :data:`START_TIMEOUT_S` (a child that hangs while starting
+        times out too, and a slow start on a busy machine never eats into the episode's time).
         """
         if self.job is None or not self.timeout:
             return None
-        return self.started + self.timeout
+        return self.started + (self.timeout if self.ready else max(self.timeout, START_TIMEOUT_S))
 
     def finish(self) -> tuple[Job, dict[str, Any]] | None:
         """The running job and its result once the pipe or the process sentinel is ready.
@@ -324,8 +334,8 @@ class Worker:
                 res = self.conn.recv()
             except (EOFError, OSError):
                 res = None
-        if res == _STARTED:
-            self.started = time.monotonic()
+        if res in (_READY, _STARTED):
+            self.started, self.ready = time.monotonic(), True
             return None
         if res is None:
             self.proc.join(timeout=5.0)
@@ -338,7 +348,9 @@ class Worker:
     def expire(self) -> tuple[Job, dict[str, Any]]:
         """Kill the child of a job past its deadline; its failure record; a fresh child."""
         job = self.job
-        res = failure_record(f"timeout after {self.timeout:g} s", job.identity, time.monotonic() - self.started)
+        limit = self.timeout if self.ready else max(self.timeout, START_TIMEOUT_S)
+        what = "" if self.ready else " (the worker process did not start)"
+        res = failure_record(f"timeout after {limit:g} s{what}", job.identity, time.monotonic() - self.started)
         self.restart()
         return job, res
 
