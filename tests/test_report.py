@@ -157,3 +157,126 @@ def test_success_is_split_by_unseen_frame_relations_when_any_episode_is_flagged(
     assert "## Success where the robot model's frames sit as training never showed" in text
     assert "| cuppile | Test 3 | tp-em | 0.00 [0.00, 0.56] (0/3) | 1.00 [0.51, 1.00] (4/4) |" in text
     assert extrapolation([{**r, "unseen_frame_relations": []} for r in results]) == []  # nothing flagged
+
+
+# ---------------------------------------------------------------- tables from stored records (scenarios.report.tables)
+def _table(spec, records):
+    from scenarios.report.tables import TableSpec, render_table
+
+    return render_table(TableSpec.parse(spec), records)
+
+
+def _syn():
+    """Two methods, two tasks, two seeds; a: 5/6 successes on cuppile, b: 3/6; errors a 1-6 mm, b 2-7 mm."""
+    rs = []
+    for task in ("tower", "cuppile"):
+        for seed in (3, 4):
+            for demo in (1, 2, 3):
+                k = 3 * (seed - 3) + demo
+                rs.append({**_r(task, "a", "test2", 1, demo, 1e-3 * k, 0.02, k != 6, seed=seed),
+                           "unseen_frame_relations": [["robot", "robot_cup"]] if demo == 1 else []})
+                rs.append({**_r(task, "b", "test2", 1, demo, 1e-3 * (k + 1), 0.03, k <= 3, seed=seed),
+                           "unseen_frame_relations": None})
+    return rs
+
+
+def test_success_table_pools_the_seeds_orders_the_tasks_and_shows_intervals():
+    lines = _table("syn success", _syn())
+    assert lines[:2] == ["| task | `a` | `b` |", "|---|---|---|"]
+    assert lines[2].startswith("| Cuppile | 0.83 [0.44, 0.97] (5/6) | 0.50 [0.19, 0.81] (3/6) |")  # thesis order
+    assert lines[3].startswith("| Tower |")
+    rows = _table("syn success rows=method cols=task tasks=tower counts=no with=task_error_m corner=m", _syn())
+    assert rows[0] == "| m | Tower |" and rows[2] == "| `a` | 0.83 [0.44, 0.97], 3.50 mm |"
+    flagged = _table("syn success methods=a rows=task cols=flagged counts=no", _syn())
+    assert flagged[0] == "| task | flagged | not flagged |" and "| Tower | 1.00 [0.34, 1.00] | 0.75 [0.30, 0.95] |" \
+        in flagged
+    assert _table("syn success methods=b cols=flagged", _syn())[0] == "| task | not reported |"
+    seeds = _table("syn success seeds=4 rows=method cols=seed tasks=cuppile", _syn())
+    assert seeds[0] == "| method | seed 4 |" and seeds[2] == "| `a` | 0.67 [0.21, 0.94] (2/3) |"
+
+
+def test_errors_paired_and_failures_tables():
+    assert _table("syn errors tasks=cuppile", _syn())[2] == "| Cuppile | 3.50 mm | 4.50 mm |"
+    assert _table("syn errors stat=max metric=rmse_m digits=1", _syn())[2] == "| Cuppile | 20.0 mm | 30.0 mm |"
+    paired = _table("syn paired a=a b=b tasks=cuppile", _syn())
+    assert paired[2] == ("| Cuppile | Test 2 | `a` | `b` | 6 | 0.83 | 0.50 | 2 | 0 | 0.5 | "
+                         "no significant difference (p = 0.5) |")
+    errs = _table("syn paired_errors a=a b=b", _syn())
+    assert errs[0].startswith("| task | protocol | A | B | n | A median | B median | A lower | Wilcoxon p |")
+    assert errs[2].startswith("| Cuppile | Test 2 | `a` | `b` | 6 | 3.50 mm | 4.50 mm | 6/6 | 0.03")
+    fails = _table("syn failures tasks=tower", _syn())
+    assert fails[2] == "| Tower | predicate false: on_top (1) | predicate false: on_top (3) |"
+
+
+def test_a_table_refuses_what_no_record_holds():
+    from scenarios.report.tables import TableError
+
+    for spec, match in [("syn success methods=c", "no record has method 'c'"), ("syn success seeds=9", "seed 9"),
+                        ("syn success rows=colour", "unknown dimension"), ("syn paired a=a", "b=METHOD"),
+                        ("syn errors stat=mode", "stat='mode'"), ("syn success rows=task cols=task", "share"),
+                        ("syn", "a study id and a kind"), ("syn success methods", "key=value")]:
+        with pytest.raises(TableError, match=match):
+            _table(spec, _syn())
+
+
+def test_a_vary_sweep_is_laid_out_by_the_swept_value_not_pooled():
+    rs = [{**_r("cuppile", "tp", "test2", 1, d, 0.01, 0.02, d <= k), "vary": f"noise={v!r}"}
+          for v, k in ((0.0, 4), (0.005, 1)) for d in range(1, 5)]
+    lines = _table("syn success counts=no", rs)
+    assert lines[0] == "| task | `tp` noise = 0 | `tp` noise = 0.005 |"
+    assert _table("syn success vary=0.005 cols=method", rs)[2] == "| Cuppile | 0.25 [0.05, 0.70] (1/4) |"
+
+
+# ---------------------------------------------------------------- compare, report paired, rerun (the CLI)
+def _write(path, records):
+    path.write_text("".join(json.dumps(r) + "\n" for r in records))
+    return path
+
+
+def test_compare_passes_on_timings_and_provenance_and_fails_on_an_outcome(capsys, tmp_path):
+    from scenarios.cli import main
+
+    old = [{**r, "wall_time_s": 1.0, "code_version": "0.1.0+gaaa"} for r in _syn()]
+    new = [{**r, "wall_time_s": 2.0, "method_fit_s": 0.5, "code_version": "0.1.0+gbbb"} for r in _syn()]
+    a, b = _write(tmp_path / "old.jsonl", old), _write(tmp_path / "new.jsonl", new)
+    assert main(["compare", str(a), str(b)]) == 0
+    assert "24 vs 24 episodes; 0 difference(s)" in capsys.readouterr().out
+    new[3] = {**new[3], "success": not new[3]["success"], "method_params": {"reg": 1e-3}}
+    _write(b, new)
+    assert main(["compare", str(a), str(b)]) == 1
+    out = capsys.readouterr().out
+    assert "success: False != True" in out or "success: True != False" in out
+    assert "keys new in" in out and "method_params" in out and "1 difference(s)" in out
+    assert main(["compare", str(a), str(b), "--ignore", "success"]) == 0
+    assert main(["compare", str(a), str(b), "--ignore", "success", "--strict"]) == 1
+    _write(b, new[1:])
+    assert main(["compare", str(a), str(b), "--ignore", "success"]) == 1
+    assert "only in old" in capsys.readouterr().out
+
+
+def test_report_paired_on_a_small_results_file(capsys, tmp_path):
+    from scenarios.cli import main
+
+    path = _write(tmp_path / "results.jsonl", _syn())
+    assert main(["report", "paired", str(tmp_path), "--a", "a", "--b", "b"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert len(out) == 2
+    assert out[0].startswith("cuppile    test2  a 3.50 mm vs b 4.50 mm: a lower in 6/6, Wilcoxon p = 0.03")
+    assert "success 5/6 vs 3/6, McNemar no significant difference (p = 0.5)" in out[0]
+    rc = main(["report", "paired", str(path), "--a", "a", "--b", "zz"])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and "no record of method 'zz'" in err
+
+
+def test_rerun_reproduces_a_stored_record_and_catches_a_changed_one(capsys, tmp_path, fake_physics):  # noqa: F811
+    from scenarios.cli import main
+
+    specs = plan_sweep(["fake_line"], ["tp"], ["test1"], positions=[1], demos=[2], seed=0)
+    run_sweep(specs, tmp_path, workers=1, progress=False)
+    assert main(["rerun", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "same outcome True" in out and out.splitlines()[-1] == "same physical outcome in 1/1"
+    (rec,) = [json.loads(x) for x in (tmp_path / "results.jsonl").read_text().splitlines()]
+    _write(tmp_path / "changed.jsonl", [{**rec, "success": not rec["success"]}])
+    assert main(["rerun", str(tmp_path / "changed.jsonl"), "--per", "1"]) == 1
+    assert capsys.readouterr().out.splitlines()[-1] == "same physical outcome in 0/1"

@@ -84,3 +84,25 @@ def test_a_significant_difference_names_the_better_method():
     assert row["b_only"] == 18 and row["p_value"] == pytest.approx(2 / 2**18)
     assert comparison_sentence(row, names={"promp": "ProMP"}) == f"ProMP succeeds more often (p = {2 / 2**18:.3g})"
     assert math.isclose(compare_pair({(1,): True}, {(2,): False})["n"], 0)
+
+
+def test_paired_errors_pair_by_episode_and_source_and_match_scipy():
+    from scipy.stats import wilcoxon
+
+    from scenarios.report.stats import episode_key, paired_errors
+
+    def rec(method, demo, err, observe=None):
+        return {"task": "drink", "position": 1, "demo": demo, "protocol": "test2", "seed": 0, "method": method,
+                "task_error_m": err, "observe": observe}
+
+    a = [0.001, 0.002, 0.0035, 0.004, 0.006]
+    b = [0.002, 0.0021, 0.003, 0.007, 0.009]
+    rs = [rec("a", d, e) for d, e in enumerate(a, 1)] + [rec("b", d, e) for d, e in enumerate(b, 1)]
+    rs += [rec("a", 1, 0.5, observe=0.7), rec("b", 9, 0.5)]  # another source, an unpaired demo: left out
+    rs.append({**rec("b", 2, None)} | {"demo": 8})
+    (row,) = paired_errors(rs, "a", "b")
+    assert (row["n"], row["a_lower"], row["b_lower"]) == (5, 4, 1)
+    assert row["a_median"] == pytest.approx(0.0035) and row["b_median"] == pytest.approx(0.003)
+    assert row["p_value"] == pytest.approx(wilcoxon(a, b).pvalue)
+    assert episode_key(rec("a", 1, 0.0)) == episode_key({**rec("b", 1, 0.0), "observe": 1.0})
+    assert paired_errors([rec("a", 1, 0.001), rec("b", 1, 0.001)], "a", "b")[0]["p_value"] == 1.0

@@ -37,7 +37,7 @@ def _describe(s: Study) -> dict[str, Any]:
             "records": count_records(s.records_path()), "folder": f"studies/{s.id}"}
 
 
-def _eval_args(study: Study, workers: int | None, fresh: bool) -> argparse.Namespace:
+def eval_args(study: Study, workers: int | None, fresh: bool) -> argparse.Namespace:
     """The parsed ``eval`` arguments of a study, with ``--out studies/ID`` (and the run's own options)."""
     argv = [*study.eval_argv(), *([f"--workers={workers}"] if workers is not None else []),
             *(["--fresh"] if fresh else [])]
@@ -70,11 +70,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         cmd = [sys.executable if study.command[0] == "python" else study.command[0], *study.command[1:]]
         print(f"{PROG}: study {study.id}: {' '.join(study.command)}", file=sys.stderr)
         return subprocess.run(cmd, cwd=root, check=False).returncode
-    eval_args = _eval_args(study, args.workers, args.fresh)
+    parsed = eval_args(study, args.workers, args.fresh)
     with contextlib.chdir(root):  # the index's paths (--setups, --data, --out) are relative to the root
         if not args.fresh:
             _say_versions(study)
-        return cmd_eval(eval_args)
+        return cmd_eval(parsed)
 
 
 def register(sub: Any) -> None:
@@ -91,4 +91,4 @@ def register(sub: Any) -> None:
     q.set_defaults(func=cmd_run)
 
 
-__all__ = ["cmd_list", "cmd_run", "register"]
+__all__ = ["cmd_list", "cmd_run", "eval_args", "register"]
