@@ -76,10 +76,19 @@ def test_every_pre_registration_commit_added_its_file(studies):
         assert any(p.endswith(Path(s.preregistration).name) for p in added), (s.id, added)
 
 
-def test_every_study_eval_plans_exactly_its_stored_episodes(studies):
+def test_every_study_eval_plans_exactly_its_stored_episodes(studies, tmp_path):
     """``study run ID`` resumes the stored records with nothing left to run: the index's arguments are the ones
-    that made them (and the records' setups path is where the file now lives)."""
-    with contextlib.chdir(ROOT):
+    that made them (and the records' setups path is where the file now lives).
+
+    Planned in a view of the clone whose ``examples/`` holds the user method the held-yaw studies name
+    (their records name ``examples/held_yaw_method.py:TPEMHeldYaw``; the study keeps its copy)."""
+    (tmp_path / "studies").symlink_to(ROOT / "studies")
+    (tmp_path / "examples").mkdir()
+    for f in (ROOT / "examples").glob("*.py"):
+        shutil.copy(f, tmp_path / "examples")
+    if not (tmp_path / "examples" / "held_yaw_method.py").exists():
+        shutil.copy(ROOT / "studies" / "held_yaw_cuppile" / "held_yaw_method.py", tmp_path / "examples")
+    with contextlib.chdir(tmp_path):
         for s in studies.values():
             if not s.is_sweep:
                 continue
