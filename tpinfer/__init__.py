@@ -35,6 +35,7 @@ from tpinfer.params import Params, clone
 from tpinfer.phase import estimate_phase
 from tpinfer.procrustes import ProcrustesResult, procrustes
 from tpinfer.promp import InteractionProMP
+from tpinfer.promp_context import ContextInteractionProMP
 from tpinfer.promp_mixture import MixtureInteractionProMP
 from tpinfer.task_driven import TaskDrivenModel
 from tpinfer.tp_em import TPInferenceEM
@@ -75,6 +76,7 @@ __all__ = [
     "NotFittedError",
     "DataFileError",
     "InteractionProMP",
+    "ContextInteractionProMP",
     "MixtureInteractionProMP",
     "DMP",
     "DMPInteractionPrimitive",

@@ -167,6 +167,44 @@ def condition_weights(
     return post_mean, post_cov
 
 
+def explicit_posterior(prec: np.ndarray, prior_info: np.ndarray, phi: np.ndarray, gram_b: np.ndarray,
+                       sigma2: float, dim: int, what: str) -> ExplicitPosterior:
+    """The weight posterior of eq 4.2 (information form) for a full observation of the human block, explicit.
+
+    The weights are ``[w_h; w_r]`` (human block first, ``dim·B`` each, dimension-major). With the
+    prior precision ``prec`` = Σ⁻¹ (n, n), the prior information ``prior_info`` = Σ⁻¹ μ (n,) and the
+    observation's Gram matrix ``gram_b`` = Φ_oᵀ Φ_o (B, B), the posterior precision is
+    ``Λ = Σ⁻¹ + Hᵀ H / σ²`` (``Hᵀ H`` block diagonal with ``gram_b`` on the human blocks) and the
+    mean ``Λ⁻¹ (prior_info + Hᵀ D / σ²)``. ``phi`` (T, B) gives the robot's per-step covariance;
+    ``what`` names the precision in the error of a matrix that is not positive definite.
+    """
+    nh = dim * gram_b.shape[0]
+    g_h = np.kron(np.eye(dim), gram_b) / sigma2
+    lam = prec.copy()
+    lam[:nh, :nh] += g_h
+    post_cov, prec_logdet = _chol_inv_logdet(lam, what)
+    return ExplicitPosterior(
+        cov=post_cov, offset=post_cov @ prior_info, gain=np.ascontiguousarray(post_cov[:, :nh]), g_h=g_h,
+        logdet=prec_logdet, robot_cov=step_covariance(phi, post_cov[nh:, nh:]))
+
+
+def factored_posterior(prec: np.ndarray, prior_info: np.ndarray, phi: np.ndarray, gram_b: np.ndarray,
+                       sigma2: float, dim: int, what: str) -> FactoredPosterior:
+    """:func:`explicit_posterior`'s posterior by the Cholesky factor of ``Λ`` (a partial observation's,
+    used once: it inverts no n x n matrix)."""
+    B = gram_b.shape[0]
+    nh = dim * B
+    gram_s = gram_b / sigma2
+    lam = prec.copy()
+    for d in range(dim):  # + Hᵀ H / σ²: block diagonal in the human block
+        lam[d * B:(d + 1) * B, d * B:(d + 1) * B] += gram_s
+    L = _cholesky_lower(lam, what)
+    inv_rr, _ = dtrtri(L[nh:, nh:], lower=1)  # L_rr⁻¹ (lower; L_rr is non-singular, L being a factor)
+    return FactoredPosterior(
+        chol=L, prior_info=prior_info, gram_s=gram_s, logdet=2.0 * float(np.sum(np.log(np.diagonal(L)))),
+        robot_cov=step_covariance_sqrt(phi, inv_rr))
+
+
 class InteractionProMP(Params):
     """Interaction ProMP with an optional mixture of K components (Maeda 2014, Ewerton 2015).
 
@@ -319,44 +357,19 @@ class InteractionProMP(Params):
         ).fit(scores)
         return gmm.predict_proba(scores), np.asarray(gmm.weights_, dtype=np.float64)
 
-    def _human_gram(self, gram_b: np.ndarray) -> np.ndarray:
-        """Hᵀ H / σ² restricted to the human block (D·B, D·B): block diagonal of ΦᵀΦ / σ²."""
-        return np.kron(np.eye(self.dim_), gram_b) / self._sigma2
-
     def _precompute(self, phi: np.ndarray, gram_b: np.ndarray) -> list[ExplicitPosterior]:
         """Per component: the posterior of an observation with basis ``phi`` by its covariance
         (the full observation's, built once at fit and applied to every predict)."""
-        D, B = self.dim_, int(self.n_basis)
-        nh = D * B
-        g_h = self._human_gram(gram_b)
-        out = []
-        for k in range(len(self.priors_)):
-            lam = self._prec[k].copy()
-            lam[:nh, :nh] += g_h
-            post_cov, prec_logdet = _chol_inv_logdet(lam, f"InteractionProMP: posterior precision of component {k}")
-            prior_info = self._prec[k] @ self.weight_mean_[k]
-            out.append(ExplicitPosterior(
-                cov=post_cov, offset=post_cov @ prior_info, gain=np.ascontiguousarray(post_cov[:, :nh]), g_h=g_h,
-                logdet=prec_logdet, robot_cov=step_covariance(self._phi, post_cov[nh:, nh:])))
-        return out
+        return [explicit_posterior(self._prec[k], self._prec[k] @ self.weight_mean_[k], self._phi, gram_b,
+                                   self._sigma2, self.dim_, f"InteractionProMP: posterior precision of component {k}")
+                for k in range(len(self.priors_))]
 
     def _factorise(self, gram_b: np.ndarray) -> list[FactoredPosterior]:
         """Per component: the posterior of an observation with Gram matrix ``gram_b = Φ_oᵀ Φ_o``
         by its Cholesky factor (a partial observation's, used once; :mod:`tpinfer.weight_posterior`)."""
-        D, B = self.dim_, int(self.n_basis)
-        nh = D * B
-        gram_s = gram_b / self._sigma2
-        out = []
-        for k in range(len(self.priors_)):
-            lam = self._prec[k].copy()
-            for d in range(D):  # + Hᵀ H / σ²: block diagonal in the human block
-                lam[d * B:(d + 1) * B, d * B:(d + 1) * B] += gram_s
-            L = _cholesky_lower(lam, f"InteractionProMP: posterior precision of component {k}")
-            inv_rr, _ = dtrtri(L[nh:, nh:], lower=1)  # L_rr⁻¹ (lower; L_rr is non-singular, L being a factor)
-            out.append(FactoredPosterior(
-                chol=L, prior_info=self._prec[k] @ self.weight_mean_[k], gram_s=gram_s,
-                logdet=2.0 * float(np.sum(np.log(np.diagonal(L)))), robot_cov=step_covariance_sqrt(self._phi, inv_rr)))
-        return out
+        return [factored_posterior(self._prec[k], self._prec[k] @ self.weight_mean_[k], self._phi, gram_b,
+                                   self._sigma2, self.dim_, f"InteractionProMP: posterior precision of component {k}")
+                for k in range(len(self.priors_))]
 
     # ---------------------------------------------------------------- predict
     def _observe(self, human, phase, who: str, sample_dt: float | None = None
@@ -504,4 +517,4 @@ class InteractionProMP(Params):
         return out
 
 
-__all__ = ["InteractionProMP", "condition_weights", "as_generator"]
+__all__ = ["InteractionProMP", "as_generator", "condition_weights", "explicit_posterior", "factored_posterior"]

@@ -112,6 +112,8 @@ register_method("tp-planar", _TP, _PLANAR_AUTO, color="tab:cyan",
 register_method("tp", _TP, color="tab:blue", help="the thesis' TP-inference (rigid 3-D Procrustes, lambda = 1e-3 m^2)")
 register_method("promp", "tpinfer:InteractionProMP", group="baseline", color="tab:green",
                 help="interaction ProMP, one Gaussian (Maeda 2014), in world coordinates")
+register_method("promp-context", "tpinfer:ContextInteractionProMP", group="baseline", color="seagreen",
+                help="interaction ProMP in the robot's frame, conditioned on the known frames")
 register_method("promp-mixture", "tpinfer:MixtureInteractionProMP", group="baseline", color="tab:olive",
                 help="the thesis' benchmark: Ewerton 2015's mixture of interaction ProMPs")
 register_method("dmp", "tpinfer:DMPInteractionPrimitive", group="baseline", color="tab:purple",
@@ -214,8 +216,19 @@ def fact_params(cls: type, facts: TaskFacts | None, given: Mapping[str, Any]) ->
     * ``loo_known`` (if the class takes it): the frames known at prediction time;
     * ``held_yaw`` (if the class takes it and its frames are yaw-only, ``planar_axis`` set):
       ``{object: reference}`` of the yaw-symmetric objects, whose yaw the movement cannot show.
+
+    For a class whose ``__init__`` takes ``frame`` and ``context_frames`` (the context ProMP,
+    :class:`tpinfer.ContextInteractionProMP`), unless ``given`` sets them:
+
+    * ``frame``: the robot's seat (the robot plans in its own base frame);
+    * ``context_frames``: the other frames known at prediction time (the human's seat, the
+      robot's start frames), i.e. ``facts.known()`` without ``frame``.
     """
     names = _init_names(cls) or set()
+    if facts is not None and {"frame", "context_frames"} <= names:
+        frame = given.get("frame", facts.seat("robot"))
+        ctx = {"frame": frame, "context_frames": tuple(n for n in facts.known() if n != frame)}
+        return {k: v for k, v in ctx.items() if k not in given}
     if facts is None or not {"human_frames", "robot_frames"} <= names:
         return {}
     out: dict[str, Any] = {
