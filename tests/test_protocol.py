@@ -55,8 +55,8 @@ class FakeTask(Task):
     def human_replay(self, demo):
         return HumanReplay(times=np.linspace(0, 2.0, T), points=demo.human)
 
-    def robot_plan(self, robot, gripper, demo):
-        return RobotPlan(times=np.linspace(0, 2.5, len(robot)), points=robot, gripper=gripper)
+    def robot_plan(self, robot, gripper, demo, duration):
+        return RobotPlan(times=np.linspace(0, duration, len(robot)), points=robot, gripper=gripper)
 
     def task_point(self, demo):
         return T - 1

@@ -48,8 +48,10 @@ def _specs(n_demos=3, methods=("tp", "promp"), seed=7):
 
 
 def _strip(results):
-    return sorted(json.dumps({k: v for k, v in r.items() if k not in protocol.TIMING_KEYS}, sort_keys=True)
-                   for r in results)
+    """The records without their timings and code version (the checkout's name, which a commit made between two
+    runs changes: not a result)."""
+    return sorted(json.dumps({k: v for k, v in r.items() if k not in {*protocol.TIMING_KEYS, "code_version"}},
+                             sort_keys=True) for r in results)
 
 
 def test_results_are_written_one_line_per_episode(tmp_path):

@@ -106,11 +106,11 @@ def test_scene_replay_and_plan_follow_the_demonstration(name, generated):
     assert plan.times[-1] == pytest.approx(instance_of(d).robot_duration) and np.array_equal(plan.points, d.robot)
     assert np.allclose(d.robot[0], d.frames["robot"].apply(D.robot_neutral(None if task.tool else D.CUP)))
     with pytest.raises(ShapeError):
-        task.robot_plan(d.robot[:, :2], d.gripper, d)
+        task.robot_plan(d.robot[:, :2], d.gripper, d, 5.0)
     with pytest.raises(ShapeError):
-        task.robot_plan(d.robot, d.gripper[:-1], d)
+        task.robot_plan(d.robot, d.gripper[:-1], d, 5.0)
     with pytest.raises(NonFiniteError):
-        task.robot_plan(np.where(np.arange(len(d.robot))[:, None] == 5, np.nan, d.robot), d.gripper, d)
+        task.robot_plan(np.where(np.arange(len(d.robot))[:, None] == 5, np.nan, d.robot), d.gripper, d, 5.0)
 
 
 @pytest.mark.parametrize("position", [0, 6])

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from scenarios.episode.score import tracking_rmse
+from scenarios.layout.instance import robot_duration
 from sim.episode import execute_plan
 from sim.types import EpisodeResult, RobotPlan
 from tpinfer import Demonstration
@@ -43,14 +44,14 @@ def execute_with_video(task: Any, demo: Demonstration, plan: RobotPlan, video: s
 
 
 def execute_trajectory(task: Any, demo: Demonstration, robot: np.ndarray, gripper: np.ndarray, seed: int = 0,
-                       video: str | None = None, *, settle_s: float = 1.0, compensate_in_hand: bool = False,
-                       observers=()) -> EpisodeResult:
+                       video: str | None = None, *, duration: float | None = None, settle_s: float = 1.0,
+                       compensate_in_hand: bool = False, observers=()) -> EpisodeResult:
     """Play a (T, 3) robot trajectory and (T,) gripper schedule in the scene of ``demo``.
 
     The scene holds the demonstration's objects at their start poses, the
     human replay puts them where the human put them, then the Jaco tracks
-    ``robot`` (the task's tracked point: held cup centre or pen tip) over the
-    demonstration's robot duration, and the task's predicates score it.
+    ``robot`` (the task's tracked point: held cup centre or pen tip) over ``duration``
+    (default: the demonstration's own robot duration), and the task's predicates score it.
 
     Args:
         task: a :class:`scenarios.tasks.base.Task`.
@@ -60,12 +61,14 @@ def execute_trajectory(task: Any, demo: Demonstration, robot: np.ndarray, grippe
         seed: seed of any random draw of the episode (the physics itself is
             deterministic); recorded in the result's ``info``.
         video: optional MP4 path to render the episode to.
+        duration: the plan's duration in [s]; None: the demonstration's own robot duration (the oracle,
+            the validity checks, ``tpinfer-sim execute``).
         settle_s: settling time between the human and the robot, in [s].
         compensate_in_hand: declared controller option (see sim.types.RobotPlan).
         observers: extra ``(callback(episode), rate_hz)`` pairs called while the
             episode runs (the interactive viewer of ``tpinfer-sim view``).
     """
-    plan = task.robot_plan(robot, gripper, demo)
+    plan = task.robot_plan(robot, gripper, demo, robot_duration(demo) if duration is None else duration)
     if compensate_in_hand:
         plan = replace(plan, compensate_in_hand=True)
     res = execute_with_video(task, demo, plan, video, observers, settle_s=settle_s)

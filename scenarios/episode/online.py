@@ -45,8 +45,10 @@ import numpy as np
 
 from scenarios.episode import execute
 from scenarios.episode.execute import physical_fields
+from scenarios.episode.plan import plan_duration
 from scenarios.episode.record import failure_reason
 from scenarios.episode.score import prediction_fields
+from scenarios.layout.instance import robot_duration
 from scenarios.methods import PARTIAL_RATE_HZ, BoundMethod, PartialObservationError
 from scenarios.tasks.base import Task
 from sim.types import RobotPlan
@@ -223,8 +225,9 @@ def _predict(bound: BoundMethod, test: Demonstration, known: dict[str, Frame], t
 
 def _plan(t: Task, test: Demonstration, train: list, pred: Prediction, t_obs: float, prefix_path: np.ndarray
           ) -> tuple[RobotPlan, float]:
-    """The first prediction's plan with its wait (:func:`hold_for_human`), and the wait [s]."""
-    plan = t.robot_plan(pred.robot, pred.gripper, test)
+    """The first prediction's plan (its duration from :func:`scenarios.episode.plan.plan_duration`) with its wait
+    (:func:`hold_for_human`), and the wait [s]."""
+    plan = t.robot_plan(pred.robot, pred.gripper, test, plan_duration(pred, train)[0])
     path = (pred.info or {}).get("human")
     phase = (pred.info or {}).get("phase")
     t_end = predicted_human_end(pred, t_obs, train)
@@ -266,7 +269,10 @@ def online_fields(t: Task, bound: BoundMethod, train: list[Demonstration], test:
     if failure is not None:
         return {**out, "failure": failure}
     phase = (pred.info or {}).get("phase")
-    out.update(**prediction_fields(t, test, pred, known), phase_estimate=None if phase is None else float(phase))
+    duration, source = plan_duration(pred, train)
+    out.update(**prediction_fields(t, test, pred, known, duration), phase_estimate=None if phase is None else
+               float(phase), robot_duration_s=duration, robot_duration_source=source,
+               demo_robot_duration_s=robot_duration(test))
     try:
         plan, hold = _plan(t, test, train, pred, t_obs, human_prefix(test, t_obs, PARTIAL_RATE_HZ))
         updates = _updates(bound, test, known, t_obs, replan_hz)

@@ -31,6 +31,7 @@ import numpy as np
 
 from scenarios.episode import execute, online
 from scenarios.episode.execute import physical_fields
+from scenarios.episode.plan import plan_duration
 from scenarios.episode.record import EpisodeRecord, code_version, failure_reason
 from scenarios.episode.score import prediction_fields, scores
 from scenarios.episode.spec import (
@@ -42,6 +43,7 @@ from scenarios.episode.spec import (
     stable_seed,
 )
 from scenarios.episode.split import demonstrations, episode_split, known_frames
+from scenarios.layout.instance import instance_of, robot_duration
 from scenarios.methods import BoundMethod, check_method, make_method
 from scenarios.tasks.base import Task
 from tpinfer import Demonstration, Frame, Prediction, TPInferError, resample
@@ -100,15 +102,18 @@ def predict(bound: BoundMethod, test: Demonstration, known: dict[str, Frame]
     return pred, time.perf_counter() - t0, None
 
 
-def offline_fields(task: Task, bound: BoundMethod, test: Demonstration, known: dict[str, Frame], *,
-                   video: str | None = None, observers: tuple = ()) -> dict[str, Any]:
+def offline_fields(task: Task, bound: BoundMethod, train: list[Demonstration], test: Demonstration,
+                   known: dict[str, Frame], *, video: str | None = None, observers: tuple = ()) -> dict[str, Any]:
     """Predict from the whole human movement, then execute after it (the thesis' protocol): record fields."""
     pred, predict_s, failure = predict(bound, test, known)
     if failure is not None:
         return {"failure": failure}
-    out = {"method_predict_s": predict_s, **prediction_fields(task, test, pred, known)}
+    duration, source = plan_duration(pred, train)
+    out = {"method_predict_s": predict_s, **prediction_fields(task, test, pred, known, duration),
+           "robot_duration_s": duration, "robot_duration_source": source,
+           "demo_robot_duration_s": robot_duration(test)}
     try:
-        plan = task.robot_plan(pred.robot, pred.gripper, test)
+        plan = task.robot_plan(pred.robot, pred.gripper, test, duration)
         ep = execute.execute_with_video(task, test, plan, video, observers, settle_s=1.0)
     except TPInferError as exc:  # a bad trajectory, an unreachable target
         return {**out, "success": False, "failure": failure_reason("planning failed", exc)}
@@ -133,14 +138,15 @@ def run(spec: EpisodeSpec, *, video: str | None = None, observers: tuple = ()) -
                         code_version=code_version())
     train, test = episode_split(task, spec.position, spec.demo, spec.protocol, spec.seed, spec.data)
     bound, fit_s, failure = fit_method(spec, task, train)
-    rec = rec.update(method_fit_s=fit_s, method_params=None if bound is None else bound.params)
+    rec = rec.update(method_fit_s=fit_s, method_params=None if bound is None else bound.params,
+                     layout=instance_of(test).setup.to_dict())
     if failure is None:
         known = known_frames(task, test, true_frames=bound.true_frames)
         if spec.online:
             fields = online.online_fields(task, bound, train, test, known, spec.observe, spec.replan_hz,
                                           video=video, observers=observers)
         else:
-            fields = offline_fields(task, bound, test, known, video=video, observers=observers)
+            fields = offline_fields(task, bound, train, test, known, video=video, observers=observers)
         rec = rec.update(**fields)
     else:
         rec = rec.update(failure=failure)
@@ -183,7 +189,8 @@ def execute_episode(task: str | Task, position: int, demo: int, robot: np.ndarra
     The demonstration is demonstration ``demo`` of ``position`` in a sweep of
     seed ``seed``; the thesis' metrics compare the trajectory (resampled to
     the demonstration's T) with the demonstration's own. ``method`` is
-    ``"trajectory"``, ``protocol`` None and ``trajectory`` names the file.
+    ``"trajectory"``, ``protocol`` None and ``trajectory`` names the file; it is played over the
+    demonstration's own robot duration (DESIGN.md, ``execute --trajectory``).
     """
     t0 = time.perf_counter()
     t = resolve_task(task)
@@ -195,9 +202,10 @@ def execute_episode(task: str | Task, position: int, demo: int, robot: np.ndarra
     robot = np.asarray(robot, dtype=np.float64)
     gripper = np.asarray(gripper, dtype=np.float64)
     on_demo = robot if robot.shape[0] == test.steps else resample(robot, test.steps)
-    rec = rec.update(**scores(t, test, on_demo))
+    rec = rec.update(**scores(t, test, on_demo), robot_duration_s=robot_duration(test),
+                     robot_duration_source="demonstration", demo_robot_duration_s=robot_duration(test))
     try:
-        plan = t.robot_plan(robot, gripper, test)
+        plan = t.robot_plan(robot, gripper, test, robot_duration(test))
         ep = execute.execute_with_video(t, test, plan, video, settle_s=1.0)
     except TPInferError as exc:
         return rec.update(success=False, failure=failure_reason("planning failed", exc),

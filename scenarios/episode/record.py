@@ -78,6 +78,13 @@ class EpisodeRecord:
             workspace (``--observe`` < 1; ``scenarios.online.hold_for_human``), in [s].
         phase_estimate: the method's estimate of the observed fraction (``--observe`` < 1), or None.
         predictions: how many predictions the robot's plan was made of (1, more with ``--replan-hz``).
+        robot_duration_s: the duration of the robot's plan, in [s] (:mod:`scenarios.episode.plan`: the method's
+            own or the training demonstrations' mean; never the test demonstration's).
+        robot_duration_source: where it came from: ``"method"`` or ``"mean"``
+            (``"demonstration"`` for ``execute``, which plays a given trajectory over the demonstration's own).
+        demo_robot_duration_s: the test demonstration's own robot duration, in [s] (for comparison only).
+        layout: the test demonstration's table layout (:meth:`scenarios.layout.setups.Setup.to_dict`: seats,
+            the robot's cup spot, the placement region), or None where the episode did not get that far.
         method_params: the method's resolved estimator parameters (``get_params()``: the preset's, the spec's
             and what it read of the task's facts); None where no method was built.
         code_version: the version of the code that ran the episode (:func:`code_version`).
@@ -120,6 +127,10 @@ class EpisodeRecord:
     robot_hold_s: float | None = None
     phase_estimate: float | None = None
     predictions: int | None = None
+    robot_duration_s: float | None = None
+    robot_duration_source: str | None = None
+    demo_robot_duration_s: float | None = None
+    layout: dict[str, Any] | None = None
     method_params: dict[str, Any] | None = None
     code_version: str | None = None
     extra: dict[str, Any] = field(default_factory=dict)
@@ -139,7 +150,7 @@ class EpisodeRecord:
             self.unseen_frame_relations = [[str(n) for n in pair] for pair in self.unseen_frame_relations]
         for name in ("task_error_m", "rmse_m", "jerk", "tracking_rmse_m", "method_fit_s", "method_predict_s",
                      "observe", "robot_start_s", "completion_time_s", "human_idle_s", "min_human_robot_distance_m",
-                     "robot_hold_s", "phase_estimate"):
+                     "robot_hold_s", "phase_estimate", "robot_duration_s", "demo_robot_duration_s"):
             setattr(self, name, _finite_or_none(getattr(self, name)))
         self.sim_time_s = _finite_or_none(self.sim_time_s) or 0.0
         self.wall_time_s = _finite_or_none(self.wall_time_s) or 0.0
@@ -148,6 +159,8 @@ class EpisodeRecord:
             self.failure = str(self.failure)
         if self.method_params is not None:
             self.method_params = jsonable(dict(self.method_params))
+        if self.layout is not None:
+            self.layout = jsonable(dict(self.layout))
 
     # ------------------------------------------------------------------ construction
     @classmethod

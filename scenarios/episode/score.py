@@ -45,27 +45,29 @@ def unseen_relations(prediction: Prediction) -> list[list[str]] | None:
     return [[str(n) for n in r["frames"]] for r in rels if isinstance(r, dict) and r.get("unseen")]
 
 
-def scores(task: Task, test: Demonstration, robot: np.ndarray) -> dict[str, float | None]:
+def scores(task: Task, test: Demonstration, robot: np.ndarray, duration: float | None = None
+           ) -> dict[str, float | None]:
     """The thesis' metrics of a robot trajectory against the test demonstration's.
 
     ``task_error_m``: distance at the task point, in [m]; ``rmse_m``:
     trajectory RMSE, in [m]; ``jerk``: the RMS jerk of :func:`tpinfer.metrics.jerk`
-    over the robot's real duration, in [m/s^3].
+    over ``duration`` [s], the plan's (None: the demonstration's, for its own movement), in [m/s^3].
     """
     idx = task.task_point(test)
     out: dict[str, float | None] = {
         "task_error_m": None if idx is None else float(metrics.task_point_error(robot, test.robot, int(idx))),
         "rmse_m": float(metrics.rmse(robot, test.robot)),
-        "jerk": float(metrics.jerk(robot, robot_duration(test))[1]),
+        "jerk": float(metrics.jerk(robot, robot_duration(test) if duration is None else duration)[1]),
     }
     return {k: (v if v is None or math.isfinite(v) else None) for k, v in out.items()}
 
 
-def prediction_fields(task: Task, test: Demonstration, pred: Prediction, known: dict[str, Frame]
-                      ) -> dict[str, Any]:
-    """The record fields of a prediction before physics: the metrics, the frame errors, the unseen pairs."""
+def prediction_fields(task: Task, test: Demonstration, pred: Prediction, known: dict[str, Frame],
+                      duration: float) -> dict[str, Any]:
+    """The record fields of a prediction before physics: the metrics (the jerk over the plan's ``duration``
+    [s]), the frame errors, the unseen pairs."""
     return {"frame_errors": frame_errors(pred.frames, test, known), "unseen_frame_relations": unseen_relations(pred),
-            **scores(task, test, pred.robot)}
+            **scores(task, test, pred.robot, duration)}
 
 
 def jerk_profile(robot: np.ndarray, demo: Demonstration) -> np.ndarray:

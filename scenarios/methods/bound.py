@@ -11,12 +11,14 @@ task's :class:`scenarios.tasks.facts.TaskFacts`.
 
 from __future__ import annotations
 
+import copy
 import inspect
 from collections.abc import Mapping, Sequence
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from scenarios.layout.instance import robot_duration
 from tpinfer import Demonstration, Frame, Prediction, TPInferError, resample
 
 
@@ -106,21 +108,24 @@ class BoundMethod:
         self._train: list[Demonstration] = []
 
     def fit(self, train: Sequence[Demonstration]) -> BoundMethod:
+        """Fit the model on copies of the training demonstrations (what it does to them stays its own)."""
         self._train = list(train)
+        mine = copy.deepcopy(self._train)
         if self._fit_takes_facts:
-            self.model.fit(self._train, facts=self.facts)
+            self.model.fit(mine, facts=self.facts)
         else:
-            self.model.fit(self._train)
+            self.model.fit(mine)
         return self
 
     def predict(self, test: Demonstration, known_frames: Mapping[str, Frame] | None = None) -> Prediction:
+        """The model's prediction from a copy of the test's human movement (and of the known frames)."""
         if callable(getattr(self.model, "predict_demo", None)):
-            out: Any = self.model.predict_demo(test)
+            out: Any = self.model.predict_demo(copy.deepcopy(test))
         elif self.takes_known_frames:
-            out = self.model.predict(test.human, known_frames=dict(known_frames or {}))
+            out = self.model.predict(test.human.copy(), known_frames=_copied(known_frames))
         else:
-            out = self.model.predict(test.human)
-        return as_prediction(out, self._train, test.steps, who=self.name)
+            out = self.model.predict(test.human.copy())
+        return as_prediction(out, self._train, test.steps, who=self.name, dim=test.dim)
 
     def predict_partial(self, test: Demonstration, prefix: np.ndarray, known_frames: Mapping[str, Frame] | None = None,
                         *, observe: float) -> Prediction:
@@ -139,11 +144,16 @@ class BoundMethod:
             return self.predict(test, known_frames)
         kwargs: dict[str, Any] = {"phase": "auto"}
         if self.takes_known_frames:
-            kwargs["known_frames"] = dict(known_frames or {})
+            kwargs["known_frames"] = _copied(known_frames)
         if _declares(self.model, "sample_dt"):
             kwargs["sample_dt"] = 1.0 / PARTIAL_RATE_HZ
-        out = self.model.predict(np.asarray(prefix, dtype=np.float64), **kwargs)
-        return as_prediction(out, self._train, test.steps, who=self.name)
+        out = self.model.predict(np.array(prefix, dtype=np.float64), **kwargs)
+        return as_prediction(out, self._train, test.steps, who=self.name, dim=test.dim)
+
+
+def _copied(frames: Mapping[str, Frame] | None) -> dict[str, Frame]:
+    """Copies of the known frames (a method that changes one changes its own)."""
+    return {name: Frame(f.A.copy(), f.b.copy()) for name, f in (frames or {}).items()}
 
 
 class Oracle:
@@ -153,8 +163,10 @@ class Oracle:
         return self
 
     def predict_demo(self, test: Demonstration) -> Prediction:
+        """The demonstration's own robot movement, gripper schedule and timing (``info["robot_duration_s"]``)."""
         T, D = test.robot.shape
-        return Prediction(test.robot.copy(), np.zeros((T, D, D)), dict(test.frames), test.gripper.copy())
+        return Prediction(test.robot.copy(), np.zeros((T, D, D)), dict(test.frames), test.gripper.copy(),
+                          info={"robot_duration_s": robot_duration(test)})
 
 
 def mean_gripper(train: Sequence[Demonstration], steps: int) -> np.ndarray:
@@ -165,32 +177,36 @@ def mean_gripper(train: Sequence[Demonstration], steps: int) -> np.ndarray:
     return (g >= 0.5).astype(np.float64)
 
 
-def as_prediction(out: Any, train: Sequence[Demonstration], steps: int, *, who: str = "method") -> Prediction:
+def as_prediction(out: Any, train: Sequence[Demonstration], steps: int, *, who: str = "method",
+                  dim: int | None = None) -> Prediction:
     """Turn what a method returned into a :class:`tpinfer.Prediction` of ``steps`` steps.
 
     Accepts a Prediction, an object with ``.robot`` (optionally ``.gripper``,
-    ``.robot_cov``, ``.frames``) or a (T, D) array. A trajectory on another
+    ``.robot_cov``, ``.frames``, ``.info``) or a (T, D) array. A trajectory on another
     number of steps is resampled to ``steps``; a missing gripper becomes
     :func:`mean_gripper` of the training set.
+
+    Raises:
+        MethodOutputError: not one of those, a trajectory that is not real numbers, of another dimension
+            than ``dim`` (the demonstrations'), with NaN or inf, or a gripper command outside [0, 1].
     """
-    if isinstance(out, Prediction) and out.robot.shape[0] == steps:
-        return out
     if hasattr(out, "robot"):
         robot, gripper = out.robot, getattr(out, "gripper", None)
         cov, frames = getattr(out, "robot_cov", None), getattr(out, "frames", None) or {}
+        info = getattr(out, "info", None) or {}
     elif isinstance(out, np.ndarray | list | tuple):
-        robot, gripper, cov, frames = out, None, None, {}
+        robot, gripper, cov, frames, info = out, None, None, {}, {}
     else:
         raise MethodOutputError(
             f"{who}: predict returned {type(out).__name__}; return a tpinfer.Prediction, "
             "an object with .robot (T, 3) and .gripper (T,), or a (T, 3) array"
         )
-    try:
-        robot = np.asarray(robot, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise MethodOutputError(f"{who}: predicted robot trajectory is not numeric ({exc})") from exc
+    robot = _real(robot, f"{who}: predicted robot trajectory")
     if robot.ndim != 2 or robot.shape[0] < 2 or robot.shape[1] not in (2, 3):
         raise MethodOutputError(f"{who}: predicted robot trajectory must be (T, D), got shape {robot.shape}")
+    if dim is not None and robot.shape[1] != dim:
+        raise MethodOutputError(f"{who}: predicted robot trajectory is (T, {robot.shape[1]}) but the demonstrations "
+                                f"are {dim}-D; return (T, {dim}) points")
     if not np.all(np.isfinite(robot)):
         raise MethodOutputError(f"{who}: predicted robot trajectory holds NaN or inf")
     T, D = robot.shape
@@ -199,17 +215,35 @@ def as_prediction(out: Any, train: Sequence[Demonstration], steps: int, *, who: 
         cov = None
         if gripper is not None:
             gripper = resample(np.asarray(gripper, dtype=np.float64).reshape(-1), steps)
-    if gripper is None:
-        gripper = mean_gripper(train, steps)
-    gripper = np.clip(np.asarray(gripper, dtype=np.float64).reshape(-1), 0.0, 1.0)
+    gripper = mean_gripper(train, steps) if gripper is None else _real(gripper, f"{who}: predicted gripper").reshape(-1)
     if gripper.shape != (steps,):
         raise MethodOutputError(f"{who}: predicted gripper must have shape ({steps},), got {gripper.shape}")
+    if not np.all(np.isfinite(gripper)) or gripper.min() < -GRIPPER_TOL or gripper.max() > 1.0 + GRIPPER_TOL:
+        raise MethodOutputError(f"{who}: predicted gripper commands must lie in [0, 1] (0 open, 1 closed), got "
+                                f"{float(np.nanmin(gripper)):g}..{float(np.nanmax(gripper)):g}")
+    gripper = np.clip(gripper, 0.0, 1.0)
     if cov is None or np.shape(cov) != (steps, D, D):
         cov = np.zeros((steps, D, D))
     try:
-        return Prediction(robot, np.asarray(cov, dtype=np.float64), dict(frames), gripper)
+        return Prediction(robot, np.asarray(cov, dtype=np.float64), dict(frames), gripper,
+                          info=dict(info) if isinstance(info, Mapping) else {},
+                          frame_quality=getattr(out, "frame_quality", None) or {})
     except TPInferError as exc:
         raise MethodOutputError(f"{who}: invalid prediction ({exc})") from exc
+
+
+#: Rounding a gripper command may carry beyond [0, 1] and still count as in range.
+GRIPPER_TOL = 1e-9
+
+
+def _real(values: Any, what: str) -> np.ndarray:
+    """``values`` as a float64 array, or :class:`MethodOutputError` for complex or non-numeric values."""
+    if np.iscomplexobj(values):
+        raise MethodOutputError(f"{what} holds complex numbers; return real [m] values")
+    try:
+        return np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise MethodOutputError(f"{what} is not numeric ({exc})") from exc
 
 
 def accepts_known_frames(model: Any) -> bool:

@@ -115,8 +115,12 @@ class Task(ABC):
         """The demonstration's human movement over its real duration."""
 
     @abstractmethod
-    def robot_plan(self, robot: np.ndarray, gripper: np.ndarray, demo: Demonstration) -> RobotPlan:
-        """A (T, 3) robot trajectory and (T,) gripper schedule as a plan, over the demo's duration."""
+    def robot_plan(self, robot: np.ndarray, gripper: np.ndarray, demo: Demonstration, duration: float) -> RobotPlan:
+        """A (T, 3) robot trajectory and (T,) gripper schedule as a plan over ``duration`` [s] in ``demo``'s scene.
+
+        ``duration`` is the plan's own (predicted from the training data, :mod:`scenarios.episode.plan`),
+        never the test demonstration's: only the oracle plays a demonstration over its own duration.
+        """
 
     @abstractmethod
     def task_point(self, demo: Demonstration) -> int:
@@ -234,7 +238,7 @@ class ViaPointTask(Task):
         carries = tuple(Carry(c.obj, c.grasp * dur, c.release * dur) for c in inst.carries)
         return HumanReplay(times=times, points=points, carries=carries, tilt=tilt, pour_target=inst.pour_target)
 
-    def robot_plan(self, robot: np.ndarray, gripper: np.ndarray, demo: Demonstration) -> RobotPlan:
+    def robot_plan(self, robot: np.ndarray, gripper: np.ndarray, demo: Demonstration, duration: float) -> RobotPlan:
         robot = np.asarray(robot, dtype=np.float64)
         gripper = np.asarray(gripper, dtype=np.float64).reshape(-1)
         if robot.ndim != 2 or robot.shape[1] != 3 or robot.shape[0] < 2:
@@ -244,8 +248,12 @@ class ViaPointTask(Task):
         if not (np.isfinite(robot).all() and np.isfinite(gripper).all()):
             raise NonFiniteError(f"{self.name}: robot trajectory and gripper must be finite (no NaN/inf); "
                                  "check the method's prediction")
+        duration = float(duration)
+        if not (np.isfinite(duration) and duration > 0):
+            raise NonFiniteError(f"{self.name}: the plan's duration must be a finite number of seconds > 0, got "
+                                 f"{duration!r}")
         inst = instance_of(demo)
-        times = np.linspace(0.0, inst.robot_duration, robot.shape[0])
+        times = np.linspace(0.0, duration, robot.shape[0])
         return RobotPlan(times=times, points=robot, gripper=np.clip(gripper, 0.0, 1.0), site=inst.site,
                          held_offset=inst.held_offset, open_aperture=self.open_aperture)
 
@@ -265,8 +273,8 @@ class ViaPointTask(Task):
         return shifted
 
     def oracle_plan(self, demo: Demonstration) -> RobotPlan:
-        """The demonstration's own robot movement as a plan (the oracle, which must succeed)."""
-        return self.robot_plan(demo.robot, demo.gripper, demo)
+        """The demonstration's own robot movement over its own duration (the oracle, which must succeed)."""
+        return self.robot_plan(demo.robot, demo.gripper, demo, instance_of(demo).robot_duration)
 
     # -- recordings (scenarios.recordings, ``tpinfer-sim import``) ---------
     #: What the task takes from a recording (:class:`scenarios.recordings.RecordingSpec`: the scene's

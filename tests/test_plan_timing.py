@@ -1,0 +1,77 @@
+"""The robot's plan takes nothing of the test episode but the human's movement: its duration is the method's or
+the training mean, never the test demonstration's."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import scenarios.episode.execute
+from scenarios import episode
+from scenarios.episode.plan import plan_duration
+from scenarios.layout.instance import instance_of
+from scenarios.methods import make_method
+from sim.types import EpisodeResult
+from tpinfer import Demonstration, Prediction
+
+
+def _with_robot_duration(demo: Demonstration, seconds: float) -> Demonstration:
+    """The same demonstration, its robot movement's real duration changed alone."""
+    inst = replace(instance_of(demo), robot_duration=seconds)
+    return Demonstration(demo.human, demo.robot, dict(demo.frames), demo.gripper, demo.duration,
+                         {**demo.meta, "instance": inst})
+
+
+@pytest.fixture
+def captured(monkeypatch):
+    plans = []
+
+    def fake_execute(task, demo, plan, video=None, observers=(), **kw):
+        plans.append(plan)
+        return EpisodeResult(predicates={"ok": True}, success=True, failure=None, ee_trajectory=np.asarray(plan.points),
+                             ee_times=np.asarray(plan.times), sim_time_s=1.0, wall_time_s=0.0, physics_steps=1,
+                             warnings=0, info={})
+
+    monkeypatch.setattr(scenarios.episode.execute, "execute_with_video", fake_execute)
+    return plans
+
+
+@pytest.mark.parametrize("method", ["tp-planar", "promp", "mean"])
+def test_changing_the_test_demonstrations_robot_duration_alone_gives_the_same_plan(captured, method):
+    task = episode.resolve_task("cuppile")
+    train, test = episode.episode_split(task, 2, 4, "test2", 0)
+    bound = make_method(method, task, seed=1).fit(train)
+    known = episode.known_frames(task, test)
+    own = instance_of(test).robot_duration
+    fields = [episode.offline_fields(task, bound, train, t, known) for t in (test, _with_robot_duration(test, 3 * own))]
+    a, b = captured
+    assert np.array_equal(a.times, b.times) and np.array_equal(a.points, b.points)
+    assert fields[0]["robot_duration_s"] == fields[1]["robot_duration_s"] == pytest.approx(
+        np.mean([instance_of(d).robot_duration for d in train]))
+    assert fields[0]["robot_duration_source"] == "mean"
+    assert fields[1]["demo_robot_duration_s"] == pytest.approx(3 * own) != fields[1]["robot_duration_s"]
+    assert fields[0]["jerk"] == fields[1]["jerk"]  # the plan's jerk, over the plan's duration
+
+
+def test_a_method_may_time_its_own_plan_and_the_oracle_keeps_the_demonstrations():
+    task = episode.resolve_task("drink")
+    train, test = episode.episode_split(task, 1, 2, "test2", 0)
+    pred = Prediction(test.robot.copy(), np.zeros((200, 3, 3)), {}, test.gripper.copy(), info={"robot_duration_s": 4.5})
+    assert plan_duration(pred, train) == (4.5, "method")
+    for bad in (0.0, -1.0, float("nan"), "soon"):
+        pred.info["robot_duration_s"] = bad
+        assert plan_duration(pred, train)[1] == "mean"
+    oracle = make_method("oracle").fit(train).predict(test, {})
+    assert plan_duration(oracle, train) == (instance_of(test).robot_duration, "method")
+
+
+def test_a_plan_needs_a_positive_duration():
+    task = episode.resolve_task("cuppile")
+    demo = episode.demonstrations(task, 1, 0)[0]
+    with pytest.raises(episode.TPInferError, match="duration"):
+        task.robot_plan(demo.robot, demo.gripper, demo, 0.0)
+    plan = task.robot_plan(demo.robot, demo.gripper, demo, 7.0)
+    assert plan.times[-1] == pytest.approx(7.0) and task.oracle_plan(demo).times[-1] == pytest.approx(
+        instance_of(demo).robot_duration)
