@@ -142,9 +142,9 @@ def test_auto_scores_the_frames_not_the_held_out_movement():
 
 
 def test_tower_error_budget_the_yaw_of_the_pair_does_not_move_the_release():
-    """scripts/frame_error_budget.py on one Tower episode: with the pair's true origin the task-point error
-    is the ceiling's whatever the inferred yaw (the release lies on the frame's vertical axis), and the
-    inferred height is part of the error (README, tp-ml's Tower error budget)."""
+    """studies/frame_error_budget/frame_error_budget.py on one Tower episode: with the pair's true origin the
+    task-point error is the ceiling's whatever the inferred yaw (the release lies on the frame's vertical axis),
+    and the inferred height is part of the error (study frame_error_budget, tp-ml's Tower error budget)."""
     import importlib.util
     from pathlib import Path
 

@@ -162,5 +162,5 @@ def test_methods_predict_the_whole_robot_movement_from_a_partial_one(method, tol
     assert pred.robot.shape == test.robot.shape and pred.info["human"].shape == test.human.shape
     assert abs(pred.info["phase"] - 0.7) < 0.1 and pred.info["phase_estimated"]
     idx = int(task.task_point(test))
-    # measured medians at 0.7 on Drink: TP 2.6-4.4 mm, DMP-IP 24 mm (scripts/partial_accuracy.py)
+    # measured medians at 0.7 on Drink: TP 2.6-4.4 mm, DMP-IP 24 mm (studies/partial_accuracy/partial_accuracy.py)
     assert np.linalg.norm(pred.robot[idx] - test.robot[idx]) < tol_m

@@ -1,4 +1,4 @@
-"""Wilson intervals and exact McNemar tests (scenarios.stats) against known and hand-computed values."""
+"""Wilson intervals and exact McNemar tests (scenarios.report.stats) against known and hand-computed values."""
 
 import math
 

@@ -3,7 +3,7 @@
 Parameterised over every registered task (a new task file gets these tests
 for free; ``test_a_task_from_a_file_is_checked_both_ways`` shows it with a
 task loaded from ``tests/fixtures/cuplift_task.py``). A small sample per task
-(the full sweep is ``scripts/validate_oracle.py``): two demonstrations, from
+(the full check is ``tpinfer-sim validate`` on ``tpinfer-sim demos`` files): two demonstrations, from
 the first and the last position, the oracle and its twin shifted away from
 the robot base at the task point, and a twin shifted in a random direction. Drink: its hand is
 pre-shaped (``Drink.open_aperture``), so misses along the fingers' closing

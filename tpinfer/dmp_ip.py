@@ -35,7 +35,7 @@ variance σ² seen through the finite differences and the 1/x of the forcing
 term. Without it the late weights (x small) and the acceleration terms, which
 carry mostly noise and speed variation, dominate the regression from only N
 demonstrations; with it the DMP-IP's held-out error on the task
-demonstrations fell by a factor 2-5 (the ``scripts/promp_accuracy.py``
+demonstrations fell by a factor 2-5 (the ``studies/promp_check/promp_accuracy.py``
 figures). The robot's
 DMP is rolled out from the training mean start. Its per-step covariance is
 the exact linear propagation ``M Σ_R|H Mᵀ`` of the parameter posterior.

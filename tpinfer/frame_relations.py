@@ -5,10 +5,10 @@ every demonstration (eq 3.2). Two frames whose relative pose did not change acro
 demonstrations cannot be told apart by it: the movement is as consistent in one as in the other,
 and the product of Gaussians (eq 3.5-3.6) weighs them alike. When a new situation moves them
 apart, the retrieval falls between the two, an extrapolation the training data hold no evidence
-for (measured on Test 3's position 1, README: the robot's cup stands 48 cm from where it stood
+for (measured on Test 3's position 1, study test3_default: the robot's cup stands 48 cm from where it stood
 relative to the robot in every training setup, and the grasp misses by 12-17 cm: across the line
 the training cup spots lie on, the robot frame's grasp Gaussian is as tight as the cup frame's,
-and the product lands halfway; ``scripts/grasp_split.py``).
+and the product lands halfway; ``studies/test3_default/grasp_split.py``).
 
 :class:`FrameRelation` records, for one pair of frames, the second frame's origin and rotation
 seen from the first over the training demonstrations; :meth:`FrameRelation.departure` says how

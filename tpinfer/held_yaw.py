@@ -11,14 +11,16 @@ holds such a frame at the reference frame's yaw plus the training
 demonstrations' mean relative yaw (circular mean), and fits only its origin:
 the origin of least cost under the human model's product of Gaussians at that
 yaw (:func:`tpinfer.tp_partial.yaw_cost_curve`, with the origin prior).
-Measured on Cuppile, Test 2, seeds 15-20 (never used before; ``examples/held_yaw_method.py``,
-README): tp-em with the cup's yaw held succeeds on 270/270, tp-em on 267/270 and
-tp-ml on 260/270, at a median task-point error of 1.4 against 1.0-1.1 mm.
+Measured on Cuppile, Test 2, seeds 15-20 (never used before; study held_yaw_cuppile, whose
+``held_yaw_method.py`` is tp-em with this option): tp-em with the cup's yaw held succeeds on
+270/270, tp-em on 267/270 and tp-ml on 260/270, at a median task-point error of 1.4 against 1.0-1.1 mm.
 
 Where the yaw *is* shown, holding it costs accuracy: on Drink, whose pouring
 approach depends on the cup frame's yaw, the task-point error rose from 1.1
 to 4.9 mm (development seeds 0-1, no physics), so a task declares it, frame by
-frame.
+frame (a yaw-symmetric object, :mod:`scenarios.tasks.facts`). That measurement predates Drink's
+declaring its cup yaw-symmetric (every yaw-only TP preset now holds it there) and was not made
+again since.
 """
 
 from __future__ import annotations

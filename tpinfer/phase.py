@@ -8,7 +8,7 @@ anywhere (open-end DTW). The reference step ``j*`` where the cheapest
 alignment ends gives the phase ``j* / (T - 1)`` reached by the observation,
 i.e. the fraction of the full movement that was observed.
 
-Limits (measured with ``scripts/promp_accuracy.py``): DTW on positions can
+Limits (measured with ``studies/promp_check/promp_accuracy.py``): DTW on positions can
 only place an observation where the movement moves. A human-like
 (minimum-jerk) movement covers less than 1 % of its amplitude in its last
 10 % of time, so beyond about 80 % observed the phase is poorly determined

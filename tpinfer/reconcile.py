@@ -5,7 +5,7 @@ from which of the two a part of the movement is seen (:mod:`tpinfer.frame_relati
 direction the relation never varied both frames' Gaussians are equally tight, and when a new
 situation moves the frames apart, the product of Gaussians (eq 3.5-3.6) lands halfway between
 their answers (Test 3, position 1: the robot's cup 0.49 m from its training spot relative to the
-robot, the grasp 170 mm off; ``scripts/grasp_split.py``).
+robot, the grasp 170 mm off; ``studies/test3_default/grasp_split.py``).
 
 What the training data do say is in the other directions: at the grasp the robot-cup frame's
 Gaussian is tight every way, the robot frame's wide along the line the training cup spots lie

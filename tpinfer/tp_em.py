@@ -49,14 +49,14 @@ after the same alignment, the frames are those that make the aligned movement mo
 likely under the human model's product of Gaussians (:mod:`tpinfer.tp_partial`, all
 T steps), not the EM-refined match of each frame's own local means. Where that
 matters (measured without physics, Test 2, development seeds 0-2, 135 episodes per
-task; ``python scripts/partial_accuracy.py --tasks tower,drink,cuppile --methods tp-em,tp-ml
---observe 1.0 --seeds 0,1,2``): on Tower, whose two-cup object frame the match turns
+task; ``python studies/partial_accuracy/partial_accuracy.py --tasks tower,drink,cuppile
+--methods tp-em,tp-ml --observe 1.0 --seeds 0,1,2``): on Tower, whose two-cup object frame the match turns
 by more than 10° in 36 of 135 episodes, the median task-point error falls from 4.6 to
 2.5 mm (90th percentile 9.7 to 5.3 mm; tp-em with Tower's cup frames in its human model
 only); on Drink, where the match's eq 3.2 weights single out the few pouring steps that
-fix the cup's position, it rises from 1.1 to 2.8 mm. Tower gives ``tp-ml`` the object
-frame only, not a frame per cup: under the likelihood three rigidly linked frames are
-determined only together (:class:`scenarios.tasks.tower.Tower`).
+fix the cup's position, it rises from 1.1 to 2.8 mm. No TP model gets Tower's frame per
+cup (a part, rigidly linked to the object frame: :func:`scenarios.methods.registry.fact_params`):
+under the likelihood three rigidly linked frames are determined only together.
 
 **The estimator chosen from the training data** (``frame_fit="auto"``, registered as
 ``tp-auto`` with ``reg_score="frames"``): neither estimator is better on every task, and
@@ -67,9 +67,10 @@ scored against the held-out robot movement itself the two are not told apart, be
 movement's variability, common to both, dominates: the match then won all 90 fits on Tower).
 ``reg_score="frames"`` chooses λ by the same score, per estimator, and the estimators are
 compared at their own λ; the match is kept unless the likelihood is better by more than one
-standard error. Development seeds 0-1 (no physics, ``scripts/partial_accuracy.py --methods
-tp-auto``): the likelihood chosen in 85 of 90 Tower fits (1.0 mm, against tp-ml's 2.4), the
-match in 87 of 90 Drink fits (1.2 mm); Signature 1.4 mm; Cuppile, its cup's yaw held, 0.6 mm.
+standard error. Development seeds 0-1 (no physics,
+``studies/partial_accuracy/partial_accuracy.py --methods tp-auto``): the likelihood chosen in
+85 of 90 Tower fits (1.0 mm, against tp-ml's 2.4), the match in 87 of 90 Drink fits (1.2 mm);
+Signature 1.4 mm; Cuppile, its cup's yaw held, 0.6 mm.
 """
 
 from __future__ import annotations

@@ -280,8 +280,8 @@ class TPInference(Params):
             is the retrieval's own error under the true frames, which λ sets too: a larger λ blends
             the frames more, and the score does not see that cost. Here the λ it picks also gives
             the smallest such error (Tower, dev seeds 0-1: 0.02 mm against 1.4 mm at the movement
-            rule's λ; ``scripts/frame_error_budget.py``), but that is a measurement on these tasks,
-            not a property of the score. Ties (no inferred frame; the match from two training
+            rule's λ; ``studies/frame_error_budget/frame_error_budget.py``), but that is a measurement
+            on these tasks, not a property of the score. Ties (no inferred frame; the match from two training
             demonstrations, :data:`tpinfer.reg_rule.TWO_DEMO_TIE`) go to the smallest λ. Needs
             ``reg="auto"`` (and
             ``reg_weights`` / ``reg_product`` None); ``reg_choice_`` then holds this search

@@ -19,8 +19,9 @@ training-mean yaw). DESIGN.md ("What a verdict must satisfy") requires every
 task parameter that success depends on to be visible in what the method is
 given; with the stroke, the human movement carries both the spot (the
 object frame's origin) and the signing direction (its x axis), so a verdict
-measures the method, not the generator (``scripts/signature_observability.py``:
-median yaw error ~2 deg). Events: ``human_point`` / ``human_point_end`` (the
+measures the method, not the generator (study signature_observability,
+``studies/signature_observability/signature_observability.py``: median yaw error 0.3-1.1 deg
+per seed). Events: ``human_point`` / ``human_point_end`` (the
 pointing dwell), ``human_stroke`` (leaving the spot) and ``human_stroke_end``
 (the stroke's end), ``human_lift``.
 
@@ -211,7 +212,7 @@ def human_gesture(neutral: np.ndarray, spot: np.ndarray, object_frame, style: D.
     end) and :data:`STROKE_LIFT` above it, where the recording ends.
 
     Returns:
-        (the :class:`scenarios.paths.MinJerkPath`, the (2, 3) stroke start and end in [m]).
+        (the :class:`scenarios.generator.paths.MinJerkPath`, the (2, 3) stroke start and end in [m]).
     """
     up = np.array([0.0, 0.0, 1.0])
     stroke = stroke_points(spot, object_frame, float(rng.uniform(*STROKE_LENGTH)))
