@@ -17,7 +17,7 @@ import numpy as np
 from tpinfer._validate import as_float_array, require_finite
 from tpinfer.errors import InsufficientDataError, NotFittedError, ParameterError, ShapeError, UnknownFrameError
 from tpinfer.frames import Frame
-from tpinfer.gaussians import gaussian_logpdf, regularize_covariance
+from tpinfer.gaussians import regularize_covariance
 from tpinfer.params import Params
 
 #: Thesis value of λ in eq 3.1, in [m²] for positions in metres: a floor of
@@ -49,6 +49,49 @@ def local_points(frame_names: Sequence[str], X: np.ndarray, frames: Sequence[Map
                 raise ShapeError(f"demonstration {n}: frame {name!r} has D = {fr.dim}, trajectories D = {D}")
             local[f, n] = fr.apply_inverse(X[n])
     return local
+
+
+class LocalMoments:
+    """Per-frame, per-step mean and eigen-decomposed covariance of local points: what eq 3.1 regularises.
+
+    Computed once, they give the regularised covariance at any λ (:meth:`covariances`), so a
+    leave-one-out search fits one fold at several λ without decomposing again.
+
+    Attributes:
+        means: (F, T, D) per-step means, in [m].
+        kept: (F, T, D, D) ``V D Vᵀ`` of eq 3.1 (the ``n_keep`` largest eigen-components of the
+            unbiased (N - 1) covariance; zero for N = 1), in [m²].
+    """
+
+    def __init__(self, means: np.ndarray, kept: np.ndarray) -> None:
+        self.means, self.kept = means, kept
+
+    @classmethod
+    def of(cls, local: np.ndarray, n_keep: int | None = None) -> LocalMoments:
+        """The moments of ``local`` (F, N, T, D), keeping ``n_keep`` eigen-components (None: all)."""
+        N = local.shape[1]
+        means = local.mean(axis=1)  # (F, T, D)
+        diff = local - means[:, None]
+        raw = np.einsum("fntd,fnte->ftde", diff, diff) / max(N - 1, 1)  # N = 1: zero, eq 3.1 gives λI
+        return cls(means, regularize_covariance(raw, n_keep=n_keep, reg=0.0))
+
+    def covariances(self, reg: float) -> np.ndarray:
+        """Eq 3.1, ``V D Vᵀ + λ I`` with λ = ``reg`` [m²]: (F, T, D, D)."""
+        return self.kept + reg * np.eye(self.kept.shape[-1])
+
+
+def step_logpdf(local: np.ndarray, means: np.ndarray, covs: np.ndarray) -> np.ndarray:
+    """``log N(x_{f,n,t} | μ_{f,t}, Σ_{f,t})`` of local points (F, N, T, D) under per-step Gaussians, (F, N, T).
+
+    The log-density of eq 3.2 (:func:`tpinfer.gaussians.gaussian_logpdf`) with each step's Cholesky factor
+    inverted once for all N demonstrations instead of a solve per point.
+    """
+    D = local.shape[-1]
+    chol = np.linalg.cholesky(covs)  # (F, T, D, D)
+    inv = np.linalg.inv(chol)
+    sol = np.einsum("ftij,fntj->fnti", inv, local - means[:, None])
+    logdet = 2.0 * np.sum(np.log(np.diagonal(chol, axis1=-2, axis2=-1)), axis=-1)  # (F, T)
+    return -0.5 * (np.sum(sol**2, axis=-1) + logdet[:, None] + D * np.log(2.0 * np.pi))
 
 
 class TaskDrivenModel(Params):
@@ -142,18 +185,32 @@ class TaskDrivenModel(Params):
             raise ShapeError(
                 f"TaskDrivenModel.fit: frames must be a sequence of {N} mappings {{name: Frame}}, one per trajectory"
             )
-        local = local_points(self.frame_names, X, frames)
-        means = local.mean(axis=1)  # (F, T, D)
-        diff = local - means[:, None]
-        raw = np.einsum("fntd,fnte->ftde", diff, diff) / max(N - 1, 1)  # N = 1: zero, eq 3.1 gives λI
-        covs = regularize_covariance(raw, n_keep=self.n_keep, reg=float(self.reg))
+        return self.fit_local(local_points(self.frame_names, X, frames))
+
+    def fit_local(self, local: np.ndarray, moments: LocalMoments | None = None) -> TaskDrivenModel:
+        """Learn the model from the demonstrations already seen from every frame (what :meth:`fit` does next).
+
+        Args:
+            local: (F, N, T, D) the N demonstrations in each of the model's F frames (:func:`local_points`).
+            moments: their :class:`LocalMoments`, when the caller has them (a leave-one-out search that fits
+                one fold at several λ); computed here otherwise.
+        Returns:
+            self.
+        """
+        F, N, T, D = local.shape
+        self._check_params(D)
+        if F != len(self.frame_names):
+            raise ShapeError(f"TaskDrivenModel.fit_local: {F} frames of local points, the model has "
+                             f"{len(self.frame_names)}")
+        m = LocalMoments.of(local, self.n_keep) if moments is None else moments
+        covs = m.covariances(float(self.reg))
         precisions = np.linalg.inv(covs)
         precisions = 0.5 * (precisions + np.swapaxes(precisions, -1, -2))
         reg_w = float(self.reg) if self.reg_weights is None else float(self.reg_weights)
-        w_covs = covs if reg_w == float(self.reg) else regularize_covariance(raw, n_keep=self.n_keep, reg=reg_w)
+        w_covs = covs if reg_w == float(self.reg) else m.covariances(reg_w)
         # eq 3.2 in log space: log N(x_{n,t} | μ_t, Σ_t), normalised over the N·T points.
-        logp = gaussian_logpdf(local, means[:, None], w_covs[:, None])  # (F, N, T)
-        flat = logp.reshape(len(self.frame_names), -1)
+        logp = step_logpdf(local, m.means, w_covs)  # (F, N, T)
+        flat = logp.reshape(F, -1)
         lmax = flat.max(axis=1, keepdims=True)
         lse = lmax + np.log(np.exp(flat - lmax).sum(axis=1, keepdims=True))
         log_w = (flat - lse).reshape(logp.shape)
@@ -165,7 +222,7 @@ class TaskDrivenModel(Params):
         self.steps_ = T
         self.dim_ = D
         self.local_ = local
-        self.means_ = means
+        self.means_ = m.means
         self.covs_ = covs
         self.precisions_ = precisions
         self.log_weights_ = log_w

@@ -48,7 +48,7 @@ from tpinfer.reg_rule import (
     lowest_index,
 )
 from tpinfer.retrieval import retrieve_arrays
-from tpinfer.task_driven import THESIS_REG, TaskDrivenModel, local_points
+from tpinfer.task_driven import THESIS_REG, LocalMoments, TaskDrivenModel, local_points
 from tpinfer.tp_partial import PartialTrace, Prior, infer_partial_frames, mean_frame
 
 #: The value of ``reg`` / ``reg_weights`` / ``reg_product`` (λ) and of ``scaling`` / ``reflection``
@@ -294,6 +294,10 @@ class TPInference(Params):
             frame that is at least as sure in every direction takes the other along through the
             training relation (:mod:`tpinfer.reconcile`; rotation frames; ``info["reconciled"]``
             lists the pairs). A prediction with no unseen pair is the same either way.
+        loo_folds: how many training demonstrations the leave-one-out choices of ``reg_score="frames"`` and
+            ``frame_fit="auto"`` hold out, one a fold: None (default) every one; an integer K >= 2 at most K,
+            evenly spread over the training set (:meth:`loo_fold_indices`), so the choice's cost stops
+            growing with the number of demonstrations (each fold still fits on all the others).
 
     **Scaling and mirror by evidence.** With ``scaling`` and/or ``reflection`` set to
     ``"auto"``, λ is resolved first (with the rigid fit), then every candidate setting
@@ -364,6 +368,7 @@ class TPInference(Params):
         held_yaw: Mapping[str, str] | None = None,
         reg_score: str = "movement",
         unseen_relations: str = "product",
+        loo_folds: int | None = None,
     ) -> None:
         self.human_frames = human_frames
         self.robot_frames = robot_frames
@@ -380,6 +385,7 @@ class TPInference(Params):
         self.held_yaw = held_yaw
         self.reg_score = reg_score
         self.unseen_relations = unseen_relations
+        self.loo_folds = loo_folds
 
     # ------------------------------------------------------------------ fit
     def _check_frame_params(self) -> None:
@@ -405,6 +411,10 @@ class TPInference(Params):
                                            or self.reg_product is not None):
             raise ParameterError("TPInference: reg_score='frames' scores the choice of reg='auto'; give reg='auto' "
                                  "and leave reg_weights and reg_product None")
+        lf = self.loo_folds
+        if lf is not None and (isinstance(lf, bool) or not isinstance(lf, int | np.integer) or lf < 2):
+            raise ParameterError(f"TPInference: loo_folds must be None (every training demonstration) or an integer "
+                                 f">= 2, got {lf!r}")
         if not isinstance(self.unseen_relations, str) or self.unseen_relations not in UNSEEN_RELATIONS:
             raise ParameterError(f"TPInference: unseen_relations must be one of {UNSEEN_RELATIONS}, got "
                                  f"{self.unseen_relations!r}")
@@ -507,25 +517,37 @@ class TPInference(Params):
                    reg_p: float) -> None:
         """The models of §3.2 with every setting resolved (λ of the weights and the product, Procrustes)."""
         frames = [d.frames for d in demos]
-        human = TaskDrivenModel(self.human_frames, reg=reg_p, n_keep=self.n_keep, reg_weights=reg_w)
-        human.fit(np.stack([d.human for d in demos]), frames)
-        robot = TaskDrivenModel(self.robot_frames, reg=reg_p, n_keep=self.n_keep, reg_weights=reg_w)
-        robot.fit(np.stack([d.robot for d in demos]), frames)
-        self.human_model_ = human
-        self.robot_model_ = robot
+        self._fit_static(demos, scaling, reflection)
+        self._fit_models(local_points(tuple(self.human_frames), np.stack([d.human for d in demos]), frames),
+                         local_points(tuple(self.robot_frames), np.stack([d.robot for d in demos]), frames),
+                         reg_w, reg_p)
+
+    def _fit_static(self, demos: list[Demonstration], scaling: bool, reflection: bool) -> None:
+        """What a fit learns that does not depend on λ: the gripper schedule, the partial-observation reference
+        and priors, the mean duration, the Procrustes settings and the frames they cannot infer."""
         self.gripper_ = gripper_schedule(demos, threshold=float(self.gripper_threshold))
-        self.steps_, self.dim_ = human.steps_, human.dim_
+        self.steps_, self.dim_ = demos[0].steps, demos[0].dim
         # partial observation: the phase reference and the start of the frame inference
         self.human_mean_ = np.mean([d.human for d in demos], axis=0)
-        self.mean_frames_ = {n: mean_frame([d.frames[n] for d in demos], self.axis_) for n in human.frame_names_}
-        self.frame_priors_ = {n: Prior.from_frames([d.frames[n] for d in demos], self.axis_)
-                              for n in human.frame_names_}
+        names = tuple(dict.fromkeys(self.human_frames))
+        self.mean_frames_ = {n: mean_frame([d.frames[n] for d in demos], self.axis_) for n in names}
+        self.frame_priors_ = {n: Prior.from_frames([d.frames[n] for d in demos], self.axis_) for n in names}
         durs = [d.duration for d in demos]
         self.human_duration_ = None if any(v is None for v in durs) else float(np.mean(durs))
-        self.reg_weights_, self.reg_product_ = float(reg_w), float(reg_p)
-        self.reg_ = self.reg_weights_ if self.reg_weights_ == self.reg_product_ else None
         self.scaling_, self.reflection_ = bool(scaling), bool(reflection)
         self.frame_issues_ = self._frame_issue_map(demos, self.scaling_, self.reflection_)
+
+    def _fit_models(self, human_local: np.ndarray, robot_local: np.ndarray, reg_w: float, reg_p: float,
+                    moments: tuple[LocalMoments, LocalMoments] | None = None) -> None:
+        """The human and robot task-driven models (§3.2) from the demonstrations' local points (F, N, T, D) at
+        λ ``reg_w`` (eq 3.2 weights) and ``reg_p`` (the product), from their moments when given."""
+        human = TaskDrivenModel(self.human_frames, reg=reg_p, n_keep=self.n_keep, reg_weights=reg_w)
+        human.fit_local(human_local, None if moments is None else moments[0])
+        robot = TaskDrivenModel(self.robot_frames, reg=reg_p, n_keep=self.n_keep, reg_weights=reg_w)
+        robot.fit_local(robot_local, None if moments is None else moments[1])
+        self.human_model_, self.robot_model_ = human, robot
+        self.reg_weights_, self.reg_product_ = float(reg_w), float(reg_p)
+        self.reg_ = self.reg_weights_ if self.reg_weights_ == self.reg_product_ else None
 
     def _choose_similarity(self, demos: list[Demonstration], reg_w: float, reg_p: float,
                            auto: tuple[bool, bool]) -> SimilarityChoice:
@@ -540,9 +562,59 @@ class TPInference(Params):
 
     def _frame_scores(self, demos: list[Demonstration], scaling: bool, reflection: bool, cands: Sequence[str],
                       regs: Sequence[tuple[float, float]]) -> np.ndarray:
-        """(C, G, N) leave-one-out frame scores of estimators ``cands`` x ``(λ_weights, λ_product)`` ``regs``."""
-        return np.array([[[self._loo_score(demos, k, scaling, reflection, w, p, frame_fit=ff, against_true_frames=True)
-                           for k in range(len(demos))] for w, p in regs] for ff in cands])
+        """(C, G, K) leave-one-out frame scores of estimators ``cands`` x ``(λ_weights, λ_product)`` ``regs`` on
+        the K folds of :meth:`loo_fold_indices`.
+
+        Each fold is fitted once for all its λ and estimators: the held-out demonstration's local points and
+        their moments (:class:`tpinfer.task_driven.LocalMoments`) are computed once, the models of each λ built
+        from them, and every estimator predicts from the same fold model.
+        """
+        frames = [d.frames for d in demos]
+        human_local = local_points(tuple(self.human_frames), np.stack([d.human for d in demos]), frames)
+        robot_local = local_points(tuple(self.robot_frames), np.stack([d.robot for d in demos]), frames)
+        folds = self.loo_fold_indices(len(demos))
+        scores = np.full((len(cands), len(regs), len(folds)), np.inf)
+        for j, k in enumerate(folds):
+            rest = [i for i in range(len(demos)) if i != k]
+            base = copy.copy(self)
+            try:
+                base._fit_static([demos[i] for i in rest], scaling, reflection)
+                moments = (LocalMoments.of(human_local[:, rest], self.n_keep),
+                           LocalMoments.of(robot_local[:, rest], self.n_keep))
+            except TPInferError:
+                continue
+            spec = check_held_yaw(self.held_yaw, self.human_frames, self.axis_)
+            base.held_yaw_ = mean_offsets([frames[i] for i in rest], spec, self.axis_) if spec else {}
+            for g, (w, p) in enumerate(regs):
+                try:
+                    base._fit_models(human_local[:, rest], robot_local[:, rest], w, p, moments)
+                except TPInferError:
+                    continue
+                for i, ff in enumerate(cands):
+                    scores[i, g, j] = base._held_out_score(demos[k], ff)
+        return scores
+
+    def loo_fold_indices(self, n: int) -> np.ndarray:
+        """The training demonstrations held out, one a fold, by the leave-one-out choices of ``reg_score="frames"``
+        and ``frame_fit="auto"``: all ``n``, or with ``loo_folds`` at most that many, evenly spread."""
+        if self.loo_folds is None or n <= self.loo_folds:
+            return np.arange(n)
+        return np.unique(np.round(np.linspace(0, n - 1, int(self.loo_folds))).astype(int))
+
+    def _held_out_score(self, held: Demonstration, frame_fit: str) -> float:
+        """RMSE of the robot retrieval under frames inferred by ``frame_fit`` from ``held``'s human movement
+        against the retrieval under its true frames (the fold's error of the frame inference alone); inf if
+        the inference fails."""
+        self.frame_fit_ = frame_fit
+        given = {n: fr for n, fr in held.frames.items()
+                 if n in self.robot_frames or n in self.human_frames
+                 if n in self.loo_known or n not in self.human_frames}
+        try:
+            pred = self.predict(held.human, given)
+            ref = retrieve(self.robot_model_, {n: held.frames[n] for n in self.robot_model_.frame_names_})[0]
+        except TPInferError:
+            return float("inf")
+        return float(np.sqrt(np.mean(np.sum((pred.robot - ref) ** 2, axis=1))))
 
     @staticmethod
     def _pick_frame_fit(cands: Sequence[str], scores: np.ndarray) -> tuple[int, np.ndarray, FrameFitChoice]:

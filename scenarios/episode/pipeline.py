@@ -43,7 +43,7 @@ from scenarios.episode.spec import (
     stable_seed,
 )
 from scenarios.episode.split import demonstrations, episode_split, known_frames
-from scenarios.layout.instance import instance_of, robot_duration
+from scenarios.layout.instance import InstanceError, instance_of, robot_duration
 from scenarios.methods import BoundMethod, check_method, make_method
 from scenarios.tasks.base import Task
 from tpinfer import Demonstration, Frame, Prediction, TPInferError, resample
@@ -120,6 +120,14 @@ def offline_fields(task: Task, bound: BoundMethod, train: list[Demonstration], t
     return {**out, **physical_fields(ep, test, plan, video)}
 
 
+def layout_of(demo: Demonstration) -> dict[str, Any] | None:
+    """The table layout of a demonstration (its task instance's setup) as a dict, or None when it has no instance."""
+    try:
+        return instance_of(demo).setup.to_dict()
+    except InstanceError:
+        return None
+
+
 def run(spec: EpisodeSpec, *, video: str | None = None, observers: tuple = ()) -> EpisodeRecord:
     """One physical episode of ``spec`` -> its :class:`~scenarios.episode.record.EpisodeRecord` (module docstring).
 
@@ -139,7 +147,7 @@ def run(spec: EpisodeSpec, *, video: str | None = None, observers: tuple = ()) -
     train, test = episode_split(task, spec.position, spec.demo, spec.protocol, spec.seed, spec.data)
     bound, fit_s, failure = fit_method(spec, task, train)
     rec = rec.update(method_fit_s=fit_s, method_params=None if bound is None else bound.params,
-                     layout=instance_of(test).setup.to_dict())
+                     layout=layout_of(test))
     if failure is None:
         known = known_frames(task, test, true_frames=bound.true_frames)
         if spec.online:
