@@ -91,7 +91,7 @@ def as_generator(random_state) -> np.random.Generator:
     )
 
 
-def _chol_inv_logdet(mat: np.ndarray, what: str) -> tuple[np.ndarray, float]:
+def chol_inv_logdet(mat: np.ndarray, what: str) -> tuple[np.ndarray, float]:
     """Inverse and log-determinant of a symmetric positive definite matrix via Cholesky."""
     c, logdet = _chol_logdet(mat, what)
     inv = cho_solve(c, np.eye(mat.shape[0]))
@@ -161,8 +161,8 @@ def condition_weights(
         )
     for arr, name in ((mean_w, "mean_w"), (cov_w, "cov_w"), (H, "H"), (obs, "obs")):
         require_finite(arr, f"{who}: {name}")
-    prec, _ = _chol_inv_logdet(cov_w, "condition_weights: the prior weight covariance")
-    post_cov, _ = _chol_inv_logdet(prec + H.T @ H / sigma2, "condition_weights: the posterior precision")
+    prec, _ = chol_inv_logdet(cov_w, "condition_weights: the prior weight covariance")
+    post_cov, _ = chol_inv_logdet(prec + H.T @ H / sigma2, "condition_weights: the posterior precision")
     post_mean = post_cov @ (prec @ mean_w + H.T @ obs / sigma2)
     return post_mean, post_cov
 
@@ -182,7 +182,7 @@ def explicit_posterior(prec: np.ndarray, prior_info: np.ndarray, phi: np.ndarray
     g_h = np.kron(np.eye(dim), gram_b) / sigma2
     lam = prec.copy()
     lam[:nh, :nh] += g_h
-    post_cov, prec_logdet = _chol_inv_logdet(lam, what)
+    post_cov, prec_logdet = chol_inv_logdet(lam, what)
     return ExplicitPosterior(
         cov=post_cov, offset=post_cov @ prior_info, gain=np.ascontiguousarray(post_cov[:, :nh]), g_h=g_h,
         logdet=prec_logdet, robot_cov=step_covariance(phi, post_cov[nh:, nh:]))
@@ -326,7 +326,7 @@ class InteractionProMP(Params):
         self._phi_t_scaled = phi.T / self._sigma2  # Φᵀ / σ², for Hᵀ D / σ²
         self._prec, self._logdet = [], []
         for k in range(len(priors)):
-            prec, logdet = _chol_inv_logdet(covs[k], f"InteractionProMP: weight covariance of component {k}")
+            prec, logdet = chol_inv_logdet(covs[k], f"InteractionProMP: weight covariance of component {k}")
             self._prec.append(prec)
             self._logdet.append(logdet)
         self._full = self._precompute(phi, gram)

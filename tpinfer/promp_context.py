@@ -96,7 +96,7 @@ from tpinfer.errors import (
 from tpinfer.frames import Frame
 from tpinfer.params import Params
 from tpinfer.phase import partial_observation
-from tpinfer.promp import InteractionProMP, _chol_inv_logdet, explicit_posterior, factored_posterior
+from tpinfer.promp import InteractionProMP, chol_inv_logdet, explicit_posterior, factored_posterior
 
 _WHO = "ContextInteractionProMP"
 
@@ -264,7 +264,7 @@ class ContextInteractionProMP(Params):
         cov = diff.T @ diff / len(demos)
         cov[np.diag_indices(n + C)] += np.concatenate([np.full(n, float(self.cov_reg)), self._context_reg(D)])
         require_finite_result(cov, f"{_WHO}.fit: the joint covariance")
-        prec, _ = _chol_inv_logdet(cov, f"{_WHO}: the joint covariance of weights and context")
+        prec, _ = chol_inv_logdet(cov, f"{_WHO}: the joint covariance of weights and context")
 
         self.promp_, self.context_, self.context_names_ = promp, ctx, self._context_labels(D)
         self.mean_, self.cov_ = mean, cov
