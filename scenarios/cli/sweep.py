@@ -1,4 +1,9 @@
-"""``eval``: a sweep over tasks, positions, demos, protocols, methods and seeds, resumable, with its report."""
+"""``eval``: a sweep over tasks, positions, demos, protocols, methods and seeds, resumable, with its report;
+``layouts draw``: table layouts drawn from the layout distribution, kept by feasibility and the oracle.
+
+(``layouts`` lives here, beside ``eval --layouts draw:N``, and not in a module of its own: the cli folder
+holds at most 8 modules, tests/test_import_graph.py.)
+"""
 
 from __future__ import annotations
 
@@ -14,6 +19,7 @@ from typing import Any
 from scenarios import report, sweep
 from scenarios.cli.args import (
     PROG,
+    UsageError,
     int_list,
     methods_help,
     observe_options,
@@ -25,20 +31,39 @@ from scenarios.cli.args import (
 from scenarios.cli.output import print_summary
 from scenarios.data.source import tasks_in
 from scenarios.episode import EpisodeSpec
+from scenarios.layout.sampler import describe_setup
 from scenarios.methods import RECOMMENDED
+from scenarios.sweep import layouts as drawn
+from scenarios.sweep.runner import available_cores
 from scenarios.tasks import task_names
 
 
 def plan(args: argparse.Namespace) -> list[EpisodeSpec]:
     """The episodes of an ``eval`` command line (checked before anything runs)."""
+    layouts = getattr(args, "layouts", "default")
     if args.data is not None:
+        drawn.check_exclusive(layouts, args.setups, args.data)
         tasks = args.tasks or tasks_in(args.data)
+    elif drawn.parse_layouts(layouts) is not None:
+        tasks = args.tasks or drawn.drawable_task_names()
     else:
         tasks = args.tasks or task_names()
     seeds = args.seeds if args.seeds is not None else [args.seed]
+    out = getattr(args, "out", None)
     return sweep.plan_sweep(tasks, args.methods, args.protocols, args.positions, args.demos, seeds,
                             data=args.data, setups=args.setups, vary=args.vary, observe=args.observe,
-                            replan_hz=args.replan_hz)
+                            replan_hz=args.replan_hz, layouts=layouts,
+                            layouts_dir=None if out is None else Path(out) / drawn.LAYOUTS_FOLDER,
+                            workers=_workers(args.workers), say=_say)
+
+
+def _workers(requested: int | None) -> int:
+    """Worker processes for physics outside a sweep: ``requested`` (default all cores), at most the cores."""
+    return max(1, min(requested or available_cores(), available_cores()))
+
+
+def _say(line: str) -> None:
+    print(f"{PROG}: {line}", file=sys.stderr, flush=True)
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
@@ -100,6 +125,12 @@ def eval_arguments(p: argparse.ArgumentParser) -> None:
                         "and demos default to those in the data")
     p.add_argument("--setups", metavar="FILE.json", default=None,
                    help="demonstrate the tasks on your own table layouts (JSON list of setups)")
+    p.add_argument("--layouts", type=layouts_arg, default="default", metavar="default|draw:N",
+                   help="default: the tasks' own layouts; draw:N: for each seed and task N layouts drawn from the "
+                        "layout distribution and kept by feasibility and the oracle (tpinfer-sim layouts draw), "
+                        "written to OUT/layouts/ and reused from there (delete them to draw again); test3 then fits "
+                        "on N-1 drawn layouts and predicts on the one left out; not with --setups or --data; tasks "
+                        "default to those on the shared table")
     p.add_argument("--vary", type=vary_list, default=None, metavar="NAME=V1,V2,..",
                    help="sweep one variability of the generated demonstrations (SI units), e.g. noise=0,0.002,0.005 "
                         "(marker noise [m]), dropout=0,0.1,0.2 (occluded fraction), big_move_prob=0,0.15,0.3 "
@@ -116,12 +147,70 @@ def eval_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print summary.json on stdout")
 
 
+def layouts_arg(text: str) -> str:
+    """``--layouts``: ``default`` or ``draw:N`` (canonical form), else one argparse line."""
+    try:
+        n = drawn.parse_layouts(text)
+    except drawn.LayoutDrawError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return "default" if n is None else f"draw:{n}"
+
+
+def layout_count(text: str) -> int:
+    """``layouts draw N``: a whole number in 1..MAX_LAYOUTS, else one argparse line."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"N {text!r} is not a whole number; give 1..{drawn.MAX_LAYOUTS}") from None
+    if not 1 <= n <= drawn.MAX_LAYOUTS:
+        raise argparse.ArgumentTypeError(f"N {n}: give 1..{drawn.MAX_LAYOUTS} layouts")
+    return n
+
+
+def cmd_layouts_draw(args: argparse.Namespace) -> int:
+    """``layouts draw N --task T --seed S --out F.json``: N kept layouts into F.json; a line a layout, the counts."""
+    out = Path(args.out)
+    if out.suffix != ".json":
+        raise UsageError(f"--out {args.out!r}: give a file name ending in .json")
+    if not out.parent.exists():
+        raise UsageError(f"--out {args.out!r}: folder {str(out.parent)!r} does not exist")
+    if args.max_tries is not None and args.max_tries < 1:
+        raise UsageError(f"--max-tries {args.max_tries}: give at least 1")
+
+    def progress(c: drawn.Candidate) -> None:
+        if not args.quiet:
+            what = f"kept as layout {c.position}" if c.kept else f"refused: {c.reason}: {c.detail}"
+            _say(f"candidate {c.index}: {what} ({c.demos_checked} demonstrations checked, {c.physics_s:.1f} s)")
+
+    result = drawn.draw_layouts(args.task, args.n, args.seed, workers=_workers(args.workers),
+                                max_tries=args.max_tries, progress=progress)
+    drawn.write_layouts(out, result.setups)
+    for i, s in enumerate(result.setups, start=1):
+        print(f"{i:>3}  {describe_setup(s)}")
+    print(f"{result.summary()}; written to {out} (pass it to --setups)")
+    return 0
+
+
 def register(sub: Any) -> None:
-    """Add ``eval`` to the subcommands."""
+    """Add ``eval`` and ``layouts`` to the subcommands."""
     p = sub.add_parser("eval", help="a sweep over tasks, positions, demos, protocols and methods, with a report")
     eval_arguments(p)
     p.add_argument("--out", default="eval_results", metavar="DIR", help="output folder (default eval_results)")
     p.set_defaults(func=cmd_eval)
+    p = sub.add_parser("layouts", help="table layouts drawn from the layout distribution, kept by the oracle")
+    lsub = p.add_subparsers(dest="layouts_command", required=True, parser_class=type(p))
+    q = lsub.add_parser("draw", help="draw N layouts a task can be done and judged on, into a --setups file")
+    q.add_argument("n", metavar="N", type=layout_count, help=f"layouts to keep, 1..{drawn.MAX_LAYOUTS}")
+    q.add_argument("--task", required=True, help="the task whose feasibility and oracle keep a layout: "
+                                                 + ", ".join(drawn.drawable_task_names()))
+    q.add_argument("--seed", type=int, default=0, help="seed of the candidates and of the checked demonstrations "
+                                                       "(eval --seed S on the file plays those; default 0)")
+    q.add_argument("--out", required=True, metavar="F.json", help="the layouts file to write (a --setups file)")
+    q.add_argument("--workers", type=int, default=None, help="processes for the physics (default: the cores)")
+    q.add_argument("--max-tries", type=int, default=None, metavar="M",
+                   help="most candidates to draw (default 20 + 10 N)")
+    q.add_argument("--quiet", action="store_true", help="no line a candidate on stderr")
+    q.set_defaults(func=cmd_layouts_draw)
 
 
-__all__ = ["cmd_eval", "eval_arguments", "plan", "register"]
+__all__ = ["cmd_eval", "cmd_layouts_draw", "eval_arguments", "layout_count", "layouts_arg", "plan", "register"]

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -11,6 +12,7 @@ from scenarios import episode as protocol
 from scenarios.episode import EpisodeSpec
 from scenarios.methods import MethodImportError, check_method
 from scenarios.sweep import isolation
+from scenarios.sweep import layouts as drawn
 
 
 def plan_sweep(
@@ -26,6 +28,10 @@ def plan_sweep(
     vary: Sequence[str] | None = None,
     observe: Sequence[float] | None = None,
     replan_hz: float | None = None,
+    layouts: str | None = None,
+    layouts_dir: str | Path | None = None,
+    workers: int = 1,
+    say: Callable[[str], None] | None = None,
 ) -> list[EpisodeSpec]:
     """Every episode of a sweep, in a fixed order (seed, task, position, demo, protocol, method).
 
@@ -39,9 +45,21 @@ def plan_sweep(
     given in its canonical spec form (:func:`scenarios.methods.check_method`).
     Unknown tasks, methods or protocols raise a :class:`tpinfer.TPInferError`
     subclass before anything runs.
+
+    ``layouts`` ``"draw:N"`` (``eval --layouts``; ``"default"`` or None: the
+    task's own layouts): for every seed and task, N layouts drawn and kept by
+    :func:`scenarios.sweep.layouts.drawn_layouts_file` (feasibility and the
+    oracle, physics in ``workers`` processes; ``say`` hears one line a draw)
+    into ``layouts_dir`` (reused when present), each episode given that file as
+    its ``setups``: Test 3 fits on N - 1 drawn layouts and predicts on the
+    one left out. Exclusive with ``setups`` and ``data``.
     """
     if not tasks or not methods or not protocols:
         raise protocol.EpisodeSpecError("a sweep needs at least one task, one method and one protocol")
+    n_drawn = drawn.check_exclusive(layouts, setups, data)
+    if n_drawn is not None:
+        if layouts_dir is None:
+            raise drawn.LayoutDrawError("--layouts draw:N needs a folder to keep the drawn layouts in (eval --out)")
     methods = [_checked_method(m) for m in unique(methods)]
     for p in protocols:
         if p not in protocol.PROTOCOLS:
@@ -53,22 +71,32 @@ def plan_sweep(
         if v is not None:
             protocol.variability_setting(v)  # a bad NAME=VALUE is an error before anything runs
     tasks_ = [protocol.resolve_task(name, setups) for name in unique(tasks)]
-    grid = {t.name: _task_grid(t, seeds[0], data) for t in tasks_}
+    if n_drawn is not None:
+        own = [t.name for t in tasks_ if not drawn.drawable(t)]
+        if own:
+            raise drawn.LayoutDrawError(
+                f"--layouts {layouts}: {', '.join(own)} plays on layouts of its own; drawn layouts are for the tasks "
+                f"on the shared table ({', '.join(drawn.drawable_task_names())}): give those with --tasks")
+    grid = {t.name: _task_grid(t, seeds[0], data) if n_drawn is None else
+            (list(range(1, n_drawn + 1)), list(range(1, t.n_demos + 1))) for t in tasks_}
     for what, given, i in (("position", positions, 0), ("demonstration", demos, 1)):
         for x in given or ():
             if not any(x in g[i] for g in grid.values()):
                 have = ", ".join(f"{t} {_ranges(g[i])}" for t, g in grid.items())
                 raise protocol.EpisodeSpecError(f"{what} {x} is out of range for every task asked ({have})")
+    files = {(s, t.name): str(drawn.drawn_layouts_file(layouts_dir, t.name, s, n_drawn, workers=workers, say=say))
+             for s in seeds for t in tasks_} if n_drawn is not None else {}
     specs = []
     for s, v in ((s, v) for v in varies for s in seeds):
         for task in tasks_:
             pos, dem = grid[task.name]
+            setups_ = files.get((s, task.name), setups)
             for p in (pos if positions is None else [x for x in unique(positions) if x in pos]):
                 for d in (dem if demos is None else [x for x in unique(demos) if x in dem]):
                     for proto in unique(protocols):
                         if proto == "test3" and len(pos) < 2:
                             continue  # leave-one-position-out needs two positions (signature has one)
-                        specs.extend(EpisodeSpec(task.name, int(p), int(d), proto, m, s, data, setups, v, f,
+                        specs.extend(EpisodeSpec(task.name, int(p), int(d), proto, m, s, data, setups_, v, f,
                                                  replan_hz if f is not None and f < 1.0 else None)
                                      for f in observes for m in methods)
     if setups is not None and data is None:

@@ -40,6 +40,7 @@ class ValidityJob:
     seed: int = 0
     data: str | None = None
     shift_radii: float = SHIFT_RADII
+    setups: str | None = None  # a --setups file of table layouts (the task's own when None)
 
 
 def jobs_for(tasks: Iterable[str], seed: int = 0, data: str | None = None, positions: Sequence[int] | None = None,
@@ -60,7 +61,7 @@ def jobs_for(tasks: Iterable[str], seed: int = 0, data: str | None = None, posit
 def check_one(job: ValidityJob) -> dict:
     """Oracle and shifted oracle of one demonstration -> a plain dict of the outcome."""
     with threadpool_limits(1):
-        task = protocol.resolve_task(job.task)
+        task = protocol.resolve_task(job.task, job.setups)
         demo = protocol.numbered_demos(task, job.position, job.seed, job.data)[job.demo]
         out = {"task": job.task, "position": job.position, "demo": job.demo, "data": job.data}
         t0 = time.perf_counter()
