@@ -79,9 +79,9 @@ def test_validate_lists_what_cannot_judge(tmp_path, capsys):
                         demos[1].gripper, demos[1].duration, dict(demos[1].meta))
     path = tmp_path / "mixed.npz"
     dataset.save_demos(path, [demos[0], bad])
-    assert main(["validate", str(path), "--json"]) == 0
+    assert main(["validate", str(path), "--json"]) == 1  # a demonstration cannot judge: exit 1
     out = json.loads(capsys.readouterr().out)["outcomes"]
     assert [o["valid"] for o in out] == [True, False]
-    assert main(["validate", str(path)]) == 0
+    assert main(["validate", str(path)]) == 1
     text = capsys.readouterr().out
     assert "drink position 2 demo 2: its own robot movement fails" in text and "1 of 2" in text

@@ -112,7 +112,14 @@ def timeout(text: str) -> float | None:
         raise argparse.ArgumentTypeError(f"expected seconds (e.g. 600) or none, got {text!r}") from None
     if not (math.isfinite(val) and val > 0):
         raise argparse.ArgumentTypeError(f"expected a positive number of seconds or none, got {text!r}")
+    if val > MAX_TIMEOUT_S:
+        raise argparse.ArgumentTypeError(f"{text!r} s is more than {MAX_TIMEOUT_S:g} s (7 days); give less, or none "
+                                         "for no limit")
     return val
+
+
+#: The longest ``--episode-timeout`` in [s] (7 days; the OS's waits take far less than its limits).
+MAX_TIMEOUT_S = 7 * 24 * 3600.0
 
 
 def timeout_option(p: argparse.ArgumentParser) -> None:
@@ -129,6 +136,17 @@ def check_video(path: str | None) -> str | None:
         raise UsageError(f"--video {path!r}: give a video file name ending in .mp4")
     if not p.parent.exists():
         raise UsageError(f"--video {path!r}: folder {str(p.parent)!r} does not exist")
+    if p.is_dir():
+        raise UsageError(f"--video {path!r} is a folder; give a file name ending in .mp4")
+    existed = p.exists()
+    try:
+        with open(p, "ab"):
+            pass
+    except OSError as exc:
+        raise UsageError(f"--video {path!r}: cannot write it ({exc.strerror or exc}); choose a writable "
+                         "folder") from None
+    if not existed:
+        p.unlink(missing_ok=True)
     return str(p)
 
 

@@ -42,7 +42,8 @@ def cmd_import(args: argparse.Namespace) -> int:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    """``tpinfer-sim validate DATA.npz``: every demonstration's oracle and shifted oracle in its scene."""
+    """``tpinfer-sim validate DATA.npz``: every demonstration's oracle and shifted oracle in its scene; exit 1 when
+    a demonstration cannot judge a method (its oracle fails, or its shifted oracle succeeds) or none was checked."""
     tasks = datasource.tasks_in(args.data)
     jobs = validate.jobs_for(tasks, data=args.data, shift_radii=args.shift_radii)
     t0 = time.perf_counter()
@@ -50,10 +51,10 @@ def cmd_validate(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({"data": args.data, "outcomes": outcomes, "wall_time_s": time.perf_counter() - t0},
                          sort_keys=True))
-        return 0
+        return validate.exit_status(outcomes)
     print("\n".join(validate.summary_lines(outcomes)))
     print(f"{2 * len(jobs)} episodes in {time.perf_counter() - t0:.1f} s")
-    return 0
+    return validate.exit_status(outcomes)
 
 
 def register(sub: Any) -> None:
@@ -73,7 +74,8 @@ def register(sub: Any) -> None:
     p.set_defaults(func=cmd_import)
 
     p = sub.add_parser("validate", help="run each demonstration's own robot movement (the oracle) and the "
-                                        "oracle shifted 1.5 cup radii in its scene; list those that cannot judge")
+                                        "oracle shifted 1.5 cup radii in its scene; list those that cannot judge "
+                                        "(exit 1 when any)")
     p.add_argument("data", metavar="DATA.npz", help="npz data file (or folder of them)")
     p.add_argument("--workers", type=int, default=1, help="parallel processes (default 1)")
     p.add_argument("--shift-radii", type=float, default=1.5, help="shift of the shifted oracle in cup radii")

@@ -19,6 +19,7 @@ y to the person's left, z up.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import asdict, dataclass, fields
 from typing import TYPE_CHECKING, Any
 
@@ -246,6 +247,39 @@ class SetupFileError(TPInferError, ValueError):
     """A ``--setups`` file cannot be read or describes an invalid layout."""
 
 
+#: Most layouts a ``--setups`` file may hold (a sweep over them is a position each).
+MAX_SETUPS = 1000
+#: The numeric fields of a layout, with how many numbers each holds (0: one number) and whether it may be
+#: negative.
+_FIELDS = {"human_xy": (2, True), "human_yaw": (0, True), "robot_xy": (2, True), "robot_yaw": (0, True),
+           "region": (2, True), "spacing": (2, False), "jitter": (0, False), "robot_cup": (2, True)}
+
+
+def check_setup_fields(d: dict[str, Any], where: str) -> None:
+    """Every numeric field of a layout's JSON object finite (and spacing, jitter >= 0), else one line naming
+    ``where`` and the field.
+
+    Raises:
+        SetupFileError: a field that is not a finite number (or pair), a negative spacing or jitter.
+    """
+    for key, (n, signed) in _FIELDS.items():
+        if key not in d:
+            continue
+        val = d[key]
+        nums = [val] if n == 0 else (list(val) if isinstance(val, list | tuple) else [])
+        if (n and len(nums) != n) or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in nums) \
+                or not all(math.isfinite(v) for v in nums):
+            what = "a finite number" if n == 0 else f"a list of {n} finite numbers"
+            raise SetupFileError(f"{where}: {key} must be {what} (in [m] or [rad]), got {val!r}")
+        if not signed and any(v < 0 for v in nums):
+            raise SetupFileError(f"{where}: {key} must be >= 0 [m], got {val!r}")
+    cups = d.get("human_cups", [])
+    if not isinstance(cups, list | tuple) or not all(
+            isinstance(c, list | tuple) and len(c) == 2 and all(isinstance(v, int | float) and not isinstance(v, bool)
+                                                                and math.isfinite(v) for v in c) for c in cups):
+        raise SetupFileError(f"{where}: human_cups must be a list of [x, y] pairs of finite numbers [m], got {cups!r}")
+
+
 def load_setups(path: str) -> tuple[Setup, ...]:
     """The user's table layouts of a JSON file: a list of :meth:`Setup.to_dict` objects (positions 1..n).
 
@@ -265,6 +299,9 @@ def load_setups(path: str) -> tuple[Setup, ...]:
         raise SetupFileError(f"--setups {path!r}: cannot read it ({exc.strerror or exc})") from None
     except json.JSONDecodeError as exc:
         raise SetupFileError(f"--setups {path!r}: not valid JSON ({exc})") from None
+    if isinstance(raw, list) and len(raw) > MAX_SETUPS:
+        raise SetupFileError(f"--setups {path!r}: {len(raw)} layouts; at most {MAX_SETUPS} are allowed (split the "
+                             "file, or draw fewer)")
     if not isinstance(raw, list) or not raw:
         raise SetupFileError(f"--setups {path!r}: give a non-empty JSON list of setups, e.g. "
                              '[{"name": "my table", "human_xy": [-0.4, -0.35], "human_yaw": 1.5708, '
@@ -279,6 +316,7 @@ def load_setups(path: str) -> tuple[Setup, ...]:
         if missing or unknown:
             raise SetupFileError(f"--setups {path!r}: setup {i} " + (f"lacks {', '.join(missing)}" if missing else
                                  f"has unknown keys {', '.join(unknown)} (known: {', '.join(sorted(known))})"))
+        check_setup_fields(d, f"--setups {path!r}: setup {i} ({d.get('name')!r})")
         try:
             setup = Setup.from_dict(d)
             _ = setup.human_frame, setup.robot_frame

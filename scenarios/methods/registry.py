@@ -95,7 +95,7 @@ def register_method(name: str, estimator: str, params: Mapping[str, Any] | None 
 _TP = "tpinfer:TPInference"
 _TP_EM = "tpinfer:TPInferenceEM"
 _PLANAR_AUTO = {"planar_axis": "z", "reg": "auto"}
-_AUTO = {**_PLANAR_AUTO, "frame_fit": "auto", "reg_score": "frames"}
+_AUTO = {**_PLANAR_AUTO, "frame_fit": "auto", "reg_score": "frames", "loo_folds": 12}
 
 register_method("tp-auto-rec", _TP_EM, {**_AUTO, "unseen_relations": "reconcile"}, recommended=True,
                 color="darkorange", help="tp-auto, with frame pairs that training never showed reconciled step by step")
@@ -164,12 +164,14 @@ def method_names(group: str | None = None) -> list[str]:
 def check_method(spec: str | MethodSpec) -> str:
     """Validate a method spec without fitting anything; return its canonical form.
 
+    The estimator is constructed once (a constructor that fails, fails the command, not every episode).
+
     Raises :class:`UnknownMethodError`, :class:`MethodImportError`,
     :class:`scenarios.methods.spec.MethodSpecError` or :class:`tpinfer.ParameterError`
-    (a keyword the estimator does not take) with a message saying what to fix.
+    (a keyword the estimator does not take, a value it refuses) with a message saying what to fix.
     """
     ms = MethodSpec.parse(spec)
-    _check_params(ms, _estimator_class(ms))
+    make_method(ms)
     return str(ms)
 
 
@@ -263,13 +265,22 @@ def make_method(spec: str | MethodSpec, task: Any = None, seed: int | None = Non
         kwargs["random_state"] = int(seed) % 2**32
     try:
         model = cls(**kwargs)
-    except TPInferError:
-        raise
+    except TPInferError as exc:
+        raise type(exc)(f"method {str(ms)!r}: {_text(exc)}") from None
     except Exception as exc:
-        raise MethodImportError(f"method {str(ms)!r}: {cls.__name__}(...) failed ({type(exc).__name__}: {exc}); a "
-                                "user method must be constructible from its spec's keyword arguments") from exc
+        raise MethodImportError(f"method {str(ms)!r}: {cls.__name__}(...) failed ({type(exc).__name__}: "
+                                f"{_text(exc)}); a user method must be constructible from its spec's keyword "
+                                "arguments") from exc
     params = model.get_params() if callable(getattr(model, "get_params", None)) else dict(ms.params)
     return BoundMethod(str(ms), model, true_frames=bool(preset and preset.true_frames), facts=facts, params=params)
+
+
+def _text(exc: BaseException) -> str:
+    """An exception's message, or its class name when its ``str()`` fails."""
+    try:
+        return str(exc)
+    except Exception:
+        return type(exc).__name__
 
 
 def user_class(name: str) -> type:

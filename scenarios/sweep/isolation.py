@@ -38,6 +38,7 @@ from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from multiprocessing.connection import wait as wait_ready
+from pathlib import Path
 from typing import Any
 
 from threadpoolctl import threadpool_limits
@@ -75,6 +76,9 @@ _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 #: What a child sends when it has received (unpickled) a job and starts running it.
 _STARTED = "started"
+#: What a child sends before the result of a job that left threads or processes running: it ends after the
+#: result (its process group with it), and the parent starts a fresh child for the next job.
+_RETIRING = "retiring"
 #: What a child sends once it is set up (the project imported), before it waits for its first job: a job
 #: handed to a child still starting counts its time from here, so a slow start on a busy machine never
 #: eats into the episode's timeout.
@@ -234,17 +238,61 @@ def die_with_parent(parent_pid: int, pdeathsig: bool) -> None:
     threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
 
 
+def leftovers(threads: set[threading.Thread]) -> list[str]:
+    """What a job left running in this child: threads not in ``threads`` (those of the child's start) and
+    processes of the child's group (Linux), by name."""
+    out = [f"thread {t.name}" for t in threading.enumerate() if t not in threads and t.is_alive()]
+    return out + [f"process {pid}" for pid in group_members(exclude=os.getpid())]
+
+
+def group_members(exclude: int | None = None) -> list[int]:
+    """The live processes of this process' group but ``exclude`` (read from /proc; [] where there is none)."""
+    pgid, out = os.getpgid(0), []
+    try:
+        entries = os.listdir("/proc")
+    except OSError:
+        return out
+    for entry in entries:
+        if not entry.isdigit() or int(entry) == exclude:
+            continue
+        try:
+            fields = Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            out.append(int(entry))
+    return out
+
+
+def _end_group() -> None:
+    """Kill this child's process group (what its job started, and the child itself): the parent starts a fresh
+    child for the next job."""
+    sys.stdout.flush()
+    if hasattr(os, "killpg"):
+        os.killpg(os.getpgid(0), signal.SIGKILL)
+    os._exit(0)
+
+
 def _kill_self() -> None:
     """End this process at once (no cleanup: the parent that would have read its results is gone)."""
     os.kill(os.getpid(), getattr(signal, "SIGKILL", signal.SIGTERM))
 
 
 def child_main(conn: Any, parent_pid: int, pdeathsig: bool) -> None:
-    """The loop of a worker process: receive a :class:`Job`, send its result, until ``None`` or EOF."""
+    """The loop of a worker process: receive a :class:`Job`, send its result, until ``None`` or EOF.
+
+    The child leads a process group of its own (what a method starts belongs to it, and dies with it:
+    :meth:`Worker.kill`). After each job it goes back to the working folder it started in; a job that
+    left threads or processes running ends the child (after its result is sent: the parent starts a
+    fresh one), so nothing of one episode carries into the next.
+    """
     die_with_parent(parent_pid, pdeathsig)
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, signal.SIG_IGN)
+    if hasattr(os, "setpgid"):
+        os.setpgid(0, 0)
     pin_blas()
+    home, threads = os.getcwd(), set(threading.enumerate())
     conn.send(_READY)
     while True:
         try:
@@ -255,13 +303,19 @@ def child_main(conn: Any, parent_pid: int, pdeathsig: bool) -> None:
             return
         conn.send(_STARTED)
         res = execute(job)
+        os.chdir(home)
+        retire = bool(leftovers(threads))
         try:
+            if retire:
+                conn.send(_RETIRING)
             conn.send(res)
         except (EOFError, OSError):
             return
         except Exception as exc:  # a result that does not pickle
             conn.send(failure_record(f"internal error: result cannot be sent ({type(exc).__name__})",
                                      job.identity))
+        if retire:
+            _end_group()
 
 
 @contextmanager
@@ -290,6 +344,7 @@ class Worker:
         self.job: Job | None = None
         self.started = 0.0
         self.ready = False
+        self.retiring = False
 
     def start(self) -> None:
         """Start a fresh child process."""
@@ -300,7 +355,7 @@ class Worker:
         with blas_env():
             proc.start()
         child_conn.close()
-        self.proc, self.conn, self.job, self.ready = proc, parent_conn, None, False
+        self.proc, self.conn, self.job, self.ready, self.retiring = proc, parent_conn, None, False, False
 
     def submit(self, job: Job) -> None:
         """Hand ``job`` to the child (a child that died while idle is replaced first)."""
@@ -337,10 +392,15 @@ class Worker:
         if res in (_READY, _STARTED):
             self.started, self.ready = time.monotonic(), True
             return None
+        if res == _RETIRING:
+            self.retiring = True
+            return None
         if res is None:
             self.proc.join(timeout=5.0)
             res = failure_record(f"method process died ({exit_text(self.proc.exitcode)})", job.identity,
                                  time.monotonic() - self.started)
+            self.restart()
+        elif self.retiring:  # the job left threads or processes: its child ends, a fresh one takes the next job
             self.restart()
         self.job = None
         return job, res
@@ -360,7 +420,12 @@ class Worker:
         self.start()
 
     def kill(self) -> None:
-        """SIGKILL the child and wait for it."""
+        """SIGKILL the child and its process group (what its job started) and wait for it."""
+        if self.proc is not None and self.proc.pid is not None and hasattr(os, "killpg"):
+            try:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
         if self.proc is not None and self.proc.is_alive():
             self.proc.kill()
         if self.proc is not None:

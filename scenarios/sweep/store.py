@@ -25,7 +25,7 @@ try:
 except ImportError:  # Windows: no advisory locks
     fcntl = None
 
-from scenarios.episode import KEY_FIELDS, SOURCE_FIELDS, jsonable
+from scenarios.episode import KEY_FIELDS, SOURCE_FIELDS, EpisodeRecord, RecordError, jsonable
 from tpinfer import DataFileError, TPInferError
 
 #: File of the raw results inside a sweep's output folder.
@@ -78,6 +78,11 @@ def load_results(path: str | Path, *, repair: bool = False) -> list[dict[str, An
             raise DataFileError(
                 f"{path}: line {i + 1} is not a complete result ({exc}); delete that line or the file"
             ) from None
+        try:
+            EpisodeRecord.from_json(rec)
+        except RecordError as exc:
+            raise DataFileError(f"{path}: line {i + 1} is not a valid episode record ({exc}); delete that line (the "
+                                "episode runs again) or the file") from None
         if last:  # complete JSON but no newline: written, not yet terminated; keep and terminate
             results.append(rec)
             good = len(data)

@@ -12,6 +12,7 @@ verdict must satisfy").
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import time
 from collections.abc import Iterable, Iterator, Sequence
@@ -25,9 +26,22 @@ from scenarios import episode as protocol
 from scenarios.episode import execute_trajectory
 from scenarios.sweep.isolation import blas_env, pin_blas
 from scenarios.tasks import task_names
+from tpinfer import TPInferError
 
 #: Shift of the shifted oracle, in cup radii.
 SHIFT_RADII = 1.5
+#: The largest shift ``--shift-radii`` accepts, in cup radii (beyond it the movement leaves the table).
+MAX_SHIFT_RADII = 10.0
+
+
+class ValidityError(TPInferError, ValueError):
+    """A validity check is asked for something it cannot do (a shift that is not a positive number)."""
+
+
+def exit_status(outcomes: Sequence[dict]) -> int:
+    """``validate``'s exit status: 0 when every demonstration can judge a method, 1 when one cannot or none
+    was checked."""
+    return 0 if outcomes and all(o["valid"] for o in outcomes) else 1
 
 
 @dataclass(frozen=True)
@@ -45,7 +59,14 @@ class ValidityJob:
 
 def jobs_for(tasks: Iterable[str], seed: int = 0, data: str | None = None, positions: Sequence[int] | None = None,
              demos: Sequence[int] | None = None, shift_radii: float = SHIFT_RADII) -> list[ValidityJob]:
-    """Every demonstration of ``tasks`` (optionally only ``positions`` / ``demos``) as jobs."""
+    """Every demonstration of ``tasks`` (optionally only ``positions`` / ``demos``) as jobs.
+
+    Raises:
+        ValidityError: ``shift_radii`` not a finite number in (0, :data:`MAX_SHIFT_RADII`].
+    """
+    if not (isinstance(shift_radii, int | float) and math.isfinite(shift_radii) and 0 < shift_radii <= MAX_SHIFT_RADII):
+        raise ValidityError(f"--shift-radii {shift_radii!r}: give the shifted oracle's displacement in cup radii, a "
+                            f"number in (0, {MAX_SHIFT_RADII:g}] (the validity check uses 1.5)")
     out = []
     for name in tasks:
         task = protocol.resolve_task(name)
@@ -79,6 +100,7 @@ def check_one(job: ValidityJob) -> dict:
                           "failure": res2.failure, "shift_m": [float(v) for v in vec],
                           "angle_from_base_line_deg": (rel + 180) % 360 - 180}
         out["valid"] = out["oracle"]["success"] and not out["shifted"]["success"]
+        out["shift_radii"] = float(job.shift_radii)
         out["wall_s"] = time.perf_counter() - t0
     return out
 
@@ -103,7 +125,8 @@ def why(outcome: dict) -> str:
         parts.append("its own robot movement fails" + (f" ({o['failure']})" if o["failure"] else "")
                      + (f": {', '.join(failed)} false" if failed else ""))
     if s["success"]:
-        parts.append(f"the movement shifted 1.5 cup radii still succeeds (shift at "
+        parts.append(f"the movement shifted {outcome.get('shift_radii', SHIFT_RADII):g} cup radii still succeeds "
+                     f"(shift at "
                      f"{s['angle_from_base_line_deg']:.0f} deg from the base line)")
     return "; ".join(parts)
 
