@@ -48,9 +48,9 @@ def test_changing_the_test_demonstrations_robot_duration_alone_gives_the_same_pl
     fields = [episode.offline_fields(task, bound, train, t, known) for t in (test, _with_robot_duration(test, 3 * own))]
     a, b = captured
     assert np.array_equal(a.times, b.times) and np.array_equal(a.points, b.points)
-    assert fields[0]["robot_duration_s"] == fields[1]["robot_duration_s"] == pytest.approx(
-        np.mean([instance_of(d).robot_duration for d in train]))
-    assert fields[0]["robot_duration_source"] == "mean"
+    mean = np.mean([instance_of(d).robot_duration for d in train])
+    assert fields[0]["robot_duration_s"] == fields[1]["robot_duration_s"] >= mean - 1e-12
+    assert fields[0]["robot_duration_source"] in ("mean", "pace")
     assert fields[1]["demo_robot_duration_s"] == pytest.approx(3 * own) != fields[1]["robot_duration_s"]
     assert fields[0]["jerk"] == fields[1]["jerk"]  # the plan's jerk, over the plan's duration
 
@@ -75,3 +75,16 @@ def test_a_plan_needs_a_positive_duration():
     plan = task.robot_plan(demo.robot, demo.gripper, demo, 7.0)
     assert plan.times[-1] == pytest.approx(7.0) and task.oracle_plan(demo).times[-1] == pytest.approx(
         instance_of(demo).robot_duration)
+
+
+def test_a_plan_never_runs_faster_than_the_demonstrations_pace():
+    """A predicted path twice the training paths' length gets twice their pace's duration; a short one the mean."""
+    task = episode.resolve_task("cuppile")
+    train, test = episode.episode_split(task, 1, 2, "test2", 0)
+    mean = np.mean([instance_of(d).robot_duration for d in train])
+    start = test.robot[:1]
+    long = Prediction(start + 2.0 * (test.robot - start), np.zeros((200, 3, 3)), {}, test.gripper.copy())
+    short = Prediction(start + 0.5 * (test.robot - start), np.zeros((200, 3, 3)), {}, test.gripper.copy())
+    d_long, src_long = plan_duration(long, train)
+    assert src_long == "pace" and d_long > 1.8 * mean
+    assert plan_duration(short, train) == (pytest.approx(mean), "mean")

@@ -1,4 +1,4 @@
-"""The duration of the robot's plan: the method's own, else the training demonstrations' mean.
+"""The duration of the robot's plan: the method's own, else from the training demonstrations, never the test's.
 
 Nothing of the test demonstration but the human's movement and the known
 frames reaches the plan (DESIGN.md, "What a verdict must satisfy"). The
@@ -6,15 +6,20 @@ predicted movement is on normalised time; its real duration [s] is
 
 1. ``"method"``: the method's own, ``prediction.info["robot_duration_s"]`` (a method that
    models the robot's timing; the oracle, a ceiling, returns the demonstration's own);
-2. ``"mean"``: else the training demonstrations' mean robot duration.
+2. else the training demonstrations' mean robot duration (``"mean"``), or longer where the
+   predicted path is longer than theirs at their pace (``"pace"``):
+   ``max(mean(d_i), L * median(d_i / L_i))`` with ``d_i`` a training demonstration's robot
+   duration, ``L_i`` its robot path length and ``L`` the prediction's. The robot never moves
+   faster than the demonstrations did: a plan timed on the mean alone, on a drawn layout whose
+   robot path is longer than the training ones' (cuppile, seed 101, layout 2: 11 s for a
+   12.4 s movement), outran the arm's joint velocity limit (IK error 11.8 cm).
 
-A rule from the predicted path's length (``d = a + b L`` fitted on the training
-demonstrations) was measured against the mean on tp-planar's predictions (seed 1,
-positions 1, 3, 5, demonstrations 2 and 6): closer under Test 2 (median error
-2.1-4.0 % against 2.7-5.0 %) but far off where the prediction is (Test 3: up to 57 %
-against at most 8.6 % for the mean), so the mean it is. The record carries the plan's
-duration (``robot_duration_s``), its source (``robot_duration_source``) and, for
-comparison only, the demonstration's (``demo_robot_duration_s``).
+A rule from the path length alone (``d = a + b L`` fitted on the training demonstrations) was
+measured against the mean on tp-planar's predictions (seed 1, positions 1, 3, 5, demonstrations
+2 and 6): closer under Test 2 (median error 2.1-4.0 % against 2.7-5.0 %) but up to 57 % off where
+the prediction is poor (Test 3), shortening plans too. The record carries the plan's duration
+(``robot_duration_s``), its source (``robot_duration_source``) and, for comparison only, the
+demonstration's (``demo_robot_duration_s``).
 """
 
 from __future__ import annotations
@@ -27,8 +32,13 @@ import numpy as np
 from scenarios.layout.instance import robot_duration
 from tpinfer import Demonstration, Prediction
 
-#: The sources of a plan's duration, in the order they are tried.
-DURATION_SOURCES: tuple[str, ...] = ("method", "mean")
+#: The sources of a plan's duration.
+DURATION_SOURCES: tuple[str, ...] = ("method", "mean", "pace")
+
+
+def path_length(points: np.ndarray) -> float:
+    """Length of a polyline (T, D), in [m]."""
+    return float(np.sum(np.linalg.norm(np.diff(np.asarray(points, dtype=np.float64), axis=0), axis=1)))
 
 
 def plan_duration(prediction: Prediction, train: Sequence[Demonstration]) -> tuple[float, str]:
@@ -41,7 +51,15 @@ def plan_duration(prediction: Prediction, train: Sequence[Demonstration]) -> tup
             value = math.nan
         if math.isfinite(value) and value > 0:
             return value, "method"
-    return float(np.mean([robot_duration(d) for d in train])), "mean"
+    durations = np.array([robot_duration(d) for d in train], dtype=np.float64)
+    lengths = np.array([path_length(d.robot) for d in train], dtype=np.float64)
+    mean = float(np.mean(durations))
+    ok = lengths > 0
+    if ok.any():
+        paced = path_length(prediction.robot) * float(np.median(durations[ok] / lengths[ok]))
+        if paced > mean:
+            return paced, "pace"
+    return mean, "mean"
 
 
-__all__ = ["DURATION_SOURCES", "plan_duration"]
+__all__ = ["DURATION_SOURCES", "path_length", "plan_duration"]

@@ -79,8 +79,8 @@ class EpisodeRecord:
         phase_estimate: the method's estimate of the observed fraction (``--observe`` < 1), or None.
         predictions: how many predictions the robot's plan was made of (1, more with ``--replan-hz``).
         robot_duration_s: the duration of the robot's plan, in [s] (:mod:`scenarios.episode.plan`: the method's
-            own or the training demonstrations' mean; never the test demonstration's).
-        robot_duration_source: where it came from: ``"method"`` or ``"mean"``
+            own, or the training demonstrations' mean or pace; never the test demonstration's).
+        robot_duration_source: where it came from: ``"method"``, ``"mean"`` or ``"pace"``
             (``"demonstration"`` for ``execute``, which plays a given trajectory over the demonstration's own).
         demo_robot_duration_s: the test demonstration's own robot duration, in [s] (for comparison only).
         layout: the test demonstration's table layout (:meth:`scenarios.layout.setups.Setup.to_dict`: seats,
