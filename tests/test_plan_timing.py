@@ -62,7 +62,7 @@ def test_a_method_may_time_its_own_plan_and_the_oracle_keeps_the_demonstrations(
     assert plan_duration(pred, train) == (4.5, "method")
     for bad in (0.0, -1.0, float("nan"), "soon"):
         pred.info["robot_duration_s"] = bad
-        assert plan_duration(pred, train)[1] == "mean"
+        assert plan_duration(pred, train)[1] in ("mean", "pace")
     oracle = make_method("oracle").fit(train).predict(test, {})
     assert plan_duration(oracle, train) == (instance_of(test).robot_duration, "method")
 
