@@ -58,9 +58,9 @@ OTHER = {
     "human_frames": ("human",), "robot_frames": ("robot",), "reg": 2e-3, "n_keep": 2, "scaling": True,
     "reflection": "auto", "planar_axis": "z", "gripper_threshold": 0.4, "reg_weights": "auto", "reg_product": 1e-4,
     "loo_known": ("human",), "frame_fit": "likelihood", "held_yaw": {"object": "human"}, "reg_score": "frames",
-    "unseen_relations": "reconcile", "align": None, "align_window": 0.2, "em_max_iter": 5, "em_tol_m": 1e-3,
-    "em_tol_rad": 1e-2, "n_components": 2, "random_state": 7, "max_iter": 50, "tol": 1e-4, "n_basis": 12,
-    "width": 0.05, "ridge": 1e-5, "obs_noise": 2e-5, "cov_reg": 2e-4, "n_pca": 3, "max_components": 2,
+    "unseen_relations": "reconcile", "loo_folds": 4, "align": None, "align_window": 0.2, "em_max_iter": 5,
+    "em_tol_m": 1e-3, "em_tol_rad": 1e-2, "n_components": 2, "random_state": 7, "max_iter": 50, "tol": 1e-4,
+    "n_basis": 12, "width": 0.05, "ridge": 1e-5, "obs_noise": 2e-5, "cov_reg": 2e-4, "n_pca": 3, "max_components": 2,
     "alpha_y": 20.0, "beta_y": 5.0, "alpha_x": 3.0, "width_factor": 1.5, "substeps": 5, "frame_names": ("human",),
 }
 

@@ -259,7 +259,772 @@ fail3:
     return NULL;
 }
 
+/* ======================================================================================================
+ * The other compiled kernels: the product of Gaussians (tpinfer.retrieval / tp_partial._world), the planar
+ * likelihood's yaw search (tpinfer.tp_partial) and open-end DTW (tpinfer.phase). Each mirrors a Python
+ * function that stays the reference; tests/test_kernels.py checks every one against it to rounding.
+ * ====================================================================================================== */
+
+#define MAX_BUFS 12
+
+/* The loops that vectorise are also compiled for AVX2 (4 doubles a vector), picked at load time where the CPU
+ * has it (GCC's function multi-versioning; not FMA: the same operations, so the same numbers either way). */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define VECTOR_CLONES
+#endif
+
+typedef struct {
+    Py_buffer v[MAX_BUFS];
+    int n;
+} Bufs;
+
+static void release_all(Bufs *bs) {
+    for (int k = 0; k < bs->n; k++) PyBuffer_Release(&bs->v[k]);
+    bs->n = 0;
+}
+
+/* A C-contiguous float64 buffer of `n` values (n < 0: any number, stored in *len). NULL with an exception set. */
+static double *take(Bufs *bs, PyObject *o, Py_ssize_t n, Py_ssize_t *len, int writable, const char *who,
+                    const char *name) {
+    Py_buffer *view = &bs->v[bs->n];
+    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(o, view, flags) < 0) return NULL;
+    Py_ssize_t have = view->len / (Py_ssize_t)sizeof(double);
+    if (view->itemsize != sizeof(double) || (view->format && strcmp(view->format, "d") != 0)
+        || (n >= 0 && view->len != n * (Py_ssize_t)sizeof(double))) {
+        if (n >= 0)
+            PyErr_Format(PyExc_ValueError, "em_kernel.%s: %s must hold %zd contiguous float64 values", who, name, n);
+        else
+            PyErr_Format(PyExc_ValueError, "em_kernel.%s: %s must be a contiguous float64 array", who, name);
+        PyBuffer_Release(view);
+        return NULL;
+    }
+    if (len) *len = have;
+    bs->n++;
+    return (double *)view->buf;
+}
+
+/* small_linalg.inv_sym of one D x D (D = 2, 3) symmetric matrix (the upper triangle read), row-major */
+static void inv_sym(const double *P, int D, double *out) {
+    if (D == 3) {
+        double a = P[0], b = P[1], c = P[2], d = P[4], e = P[5], f = P[8];
+        double A = d * f - e * e, B = c * e - b * f, C = b * e - c * d;
+        double Dd = a * f - c * c, E = b * c - a * e, F = a * d - b * b;
+        double det = a * A + b * B + c * C, r = 1.0 / det;
+        out[0] = A * r; out[4] = Dd * r; out[8] = F * r;
+        out[1] = out[3] = B * r;
+        out[2] = out[6] = C * r;
+        out[5] = out[7] = E * r;
+    } else {
+        double a = P[0], b = P[1], d = P[3], r = 1.0 / (a * d - b * b);
+        out[0] = d * r; out[3] = a * r;
+        out[1] = out[2] = -b * r;
+    }
+}
+
+/* the inverse of a general D x D matrix (D = 2, 3) by its adjugate, row-major */
+static void inv_general(const double *M, int D, double *out) {
+    if (D == 3) {
+        double c00 = M[4] * M[8] - M[5] * M[7], c01 = M[5] * M[6] - M[3] * M[8], c02 = M[3] * M[7] - M[4] * M[6];
+        double r = 1.0 / (M[0] * c00 + M[1] * c01 + M[2] * c02);
+        out[0] = c00 * r; out[3] = c01 * r; out[6] = c02 * r;
+        out[1] = (M[2] * M[7] - M[1] * M[8]) * r;
+        out[4] = (M[0] * M[8] - M[2] * M[6]) * r;
+        out[7] = (M[1] * M[6] - M[0] * M[7]) * r;
+        out[2] = (M[1] * M[5] - M[2] * M[4]) * r;
+        out[5] = (M[2] * M[3] - M[0] * M[5]) * r;
+        out[8] = (M[0] * M[4] - M[1] * M[3]) * r;
+    } else {
+        double r = 1.0 / (M[0] * M[3] - M[1] * M[2]);
+        out[0] = M[3] * r; out[1] = -M[1] * r; out[2] = -M[2] * r; out[3] = M[0] * r;
+    }
+}
+
+static const char world_doc[] =
+    "world(means, precisions, A, b, D, per_step, rotation, P, h)\n"
+    "--\n\n"
+    "The summed world precisions P (T, D, D) and informations h (T, D) of F frames' per-step Gaussians\n"
+    "(eq 3.3-3.4): P = sum_f A_f^-T P_f A_f^-1, h = sum_f P_w,f (A_f m_f + b_f), as tpinfer.retrieval.fuse and\n"
+    "tpinfer.tp_partial._world. means (F, T, D), precisions (F, T, D, D); A (F, D, D) and b (F, D), or per step\n"
+    "(F, T, D, D) and (F, T, D) with per_step; rotation: every A is a rotation (its inverse its transpose).";
+
+static PyObject *k_world(PyObject *self, PyObject *args) {
+    (void)self;
+    PyObject *om, *op, *oA, *ob, *oP, *oh;
+    int D, per_step, rotation;
+    if (!PyArg_ParseTuple(args, "OOOOippOO", &om, &op, &oA, &ob, &D, &per_step, &rotation, &oP, &oh)) return NULL;
+    if (D != 2 && D != 3) {
+        PyErr_SetString(PyExc_ValueError, "em_kernel.world: D must be 2 or 3");
+        return NULL;
+    }
+    Bufs bs = {.n = 0};
+    Py_ssize_t nP, nm;
+    double *P = take(&bs, oP, -1, &nP, 1, "world", "P");
+    if (!P) return NULL;
+    Py_ssize_t T = nP / (D * D);
+    double *means = take(&bs, om, -1, &nm, 0, "world", "means");
+    if (!means) goto fail;
+    Py_ssize_t F = nm / (T * D);
+    if (F < 1 || nm != F * T * D || nP != T * D * D) {
+        PyErr_SetString(PyExc_ValueError, "em_kernel.world: means must be (F, T, D) and P (T, D, D)");
+        goto fail;
+    }
+    double *prec = take(&bs, op, F * T * D * D, NULL, 0, "world", "precisions");
+    if (!prec) goto fail;
+    double *A = take(&bs, oA, per_step ? F * T * D * D : F * D * D, NULL, 0, "world", "A");
+    if (!A) goto fail;
+    double *b = take(&bs, ob, per_step ? F * T * D : F * D, NULL, 0, "world", "b");
+    if (!b) goto fail;
+    double *h = take(&bs, oh, T * D, NULL, 1, "world", "h");
+    if (!h) goto fail;
+    int DD = D * D;
+    Py_BEGIN_ALLOW_THREADS
+    double ai[9], X[9], Pw[9], mu[3];
+    for (Py_ssize_t f = 0; f < F; f++) {
+        for (Py_ssize_t t = 0; t < T; t++) {
+            const double *Af = A + (per_step ? (f * T + t) * DD : f * DD);
+            const double *bf = b + (per_step ? (f * T + t) * D : f * D);
+            if (per_step || t == 0) {
+                if (rotation)
+                    for (int r = 0; r < D; r++)
+                        for (int c = 0; c < D; c++) ai[D * r + c] = Af[D * c + r];
+                else
+                    inv_general(Af, D, ai);
+            }
+            const double *Pl = prec + (f * T + t) * DD, *m = means + (f * T + t) * D;
+            for (int r = 0; r < D; r++) /* X = a_inv^T P */
+                for (int c = 0; c < D; c++) {
+                    double acc = 0.0;
+                    for (int k = 0; k < D; k++) acc += ai[D * k + r] * Pl[D * k + c];
+                    X[D * r + c] = acc;
+                }
+            for (int r = 0; r < D; r++) /* Pw = X a_inv */
+                for (int c = 0; c < D; c++) {
+                    double acc = 0.0;
+                    for (int k = 0; k < D; k++) acc += X[D * r + k] * ai[D * k + c];
+                    Pw[D * r + c] = acc;
+                }
+            for (int r = 0; r < D; r++) {
+                double acc = 0.0;
+                for (int k = 0; k < D; k++) acc += m[k] * Af[D * r + k];
+                mu[r] = acc + bf[r];
+            }
+            double *Po = P + t * DD, *ho = h + t * D;
+            for (int r = 0; r < D; r++) {
+                double acc = 0.0;
+                for (int k = 0; k < D; k++) acc += Pw[D * r + k] * mu[k];
+                ho[r] = f ? ho[r] + acc : acc;
+            }
+            for (int e = 0; e < DD; e++) Po[e] = f ? Po[e] + Pw[e] : Pw[e];
+        }
+    }
+    Py_END_ALLOW_THREADS
+    release_all(&bs);
+    Py_RETURN_NONE;
+fail:
+    release_all(&bs);
+    return NULL;
+}
+
+static const char product_doc[] =
+    "product(P, h, D, mean, cov)\n"
+    "--\n\n"
+    "Eq 3.5-3.6 from summed precisions P (T, D, D) and informations h (T, D), as\n"
+    "tpinfer.retrieval.product_gaussian: cov = P^-1 (the adjugate, tpinfer.small_linalg.inv_sym), mean = cov h.";
+
+static PyObject *k_product(PyObject *self, PyObject *args) {
+    (void)self;
+    PyObject *oP, *oh, *om, *oc;
+    int D;
+    if (!PyArg_ParseTuple(args, "OOiOO", &oP, &oh, &D, &om, &oc)) return NULL;
+    if (D != 2 && D != 3) {
+        PyErr_SetString(PyExc_ValueError, "em_kernel.product: D must be 2 or 3");
+        return NULL;
+    }
+    Bufs bs = {.n = 0};
+    Py_ssize_t nh;
+    double *h = take(&bs, oh, -1, &nh, 0, "product", "h");
+    if (!h) return NULL;
+    Py_ssize_t T = nh / D;
+    double *P = take(&bs, oP, T * D * D, NULL, 0, "product", "P");
+    double *mean = P ? take(&bs, om, T * D, NULL, 1, "product", "mean") : NULL;
+    double *cov = mean ? take(&bs, oc, T * D * D, NULL, 1, "product", "cov") : NULL;
+    if (!cov) {
+        release_all(&bs);
+        return NULL;
+    }
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t t = 0; t < T; t++) {
+        double *C = cov + t * D * D;
+        inv_sym(P + t * D * D, D, C);
+        for (int r = 0; r < D; r++) {
+            double acc = 0.0;
+            for (int k = 0; k < D; k++) acc += C[D * r + k] * h[t * D + k];
+            mean[t * D + r] = acc;
+        }
+    }
+    Py_END_ALLOW_THREADS
+    release_all(&bs);
+    Py_RETURN_NONE;
+}
+
+/* ---- the planar likelihood's yaw search (tpinfer.tp_partial._yaw_terms, _yaw_costs, _yaw_search) ---- */
+
+#define MAX_LEVELS 8
+#define MAX_GRID 64
+
+typedef struct {
+    int axis, i, j;
+    Py_ssize_t m;
+    const double *y, *mean, *prec, *Po, *ho; /* (m, 3), (m, 3), (m, 3, 3), (m, 3, 3), (m, 3) */
+    int prior, yaw_prior;
+    double L[9], mu[3], yaw_mean, yaw_var;
+} Yaw;
+
+typedef struct {
+    double W[9], v[3], gsg, trace_f;
+} YawTerms;
+
+/* tp_partial._yaw_terms at K angles: the sums over every `stride`-th step, times `weight` (trace_f unweighted).
+ * The arithmetic runs in the axes (i, j, axis) (the identity for axis = 2, z) on scalars, the angles the
+ * inner loop over component-first accumulators, so that the compiler vectorises it; W and v are put back
+ * in the original axes at the end. */
+VECTOR_CLONES static void yaw_terms(const Yaw *Y, const double *th, int K, Py_ssize_t stride, double weight, YawTerms *out) {
+    const int ax[3] = {Y->i, Y->j, Y->axis};
+    double c[MAX_GRID], s[MAX_GRID], c2[MAX_GRID], s2[MAX_GRID];
+    double W[9][MAX_GRID], v[3][MAX_GRID], gsg[MAX_GRID], tr[MAX_GRID];
+    for (int k = 0; k < K; k++) {
+        c[k] = cos(th[k]);
+        s[k] = sin(th[k]);
+        c2[k] = cos(2.0 * th[k]);
+        s2[k] = sin(2.0 * th[k]);
+        for (int e = 0; e < 9; e++) W[e][k] = 0.0;
+        v[0][k] = v[1][k] = v[2][k] = gsg[k] = tr[k] = 0.0;
+    }
+    for (Py_ssize_t t = 0; t < Y->m; t += stride) {
+        const double *p = Y->prec + 9 * t, *mn = Y->mean + 3 * t, *yy = Y->y + 3 * t;
+        const double *Po = Y->Po + 9 * t, *ho = Y->ho + 3 * t;
+        double q[9], o[9];
+        for (int r = 0; r < 3; r++)
+            for (int e = 0; e < 3; e++) {
+                q[3 * r + e] = p[3 * ax[r] + ax[e]];
+                o[3 * r + e] = Po[3 * ax[r] + ax[e]];
+            }
+        const double hs = 0.5 * (q[0] + q[4]), hd = 0.5 * (q[0] - q[4]), pij = q[1], pia = q[2], pja = q[5];
+        const double paa = q[8], mi = mn[ax[0]], mj = mn[ax[1]], ma = mn[ax[2]];
+        const double y0 = yy[ax[0]], y1 = yy[ax[1]], y2 = yy[ax[2]], h0 = ho[ax[0]], h1 = ho[ax[1]], h2 = ho[ax[2]];
+        const double o00 = o[0], o01 = o[1], o02 = o[2], o10 = o[3], o11 = o[4], o12 = o[5];
+        const double o20 = o[6], o21 = o[7], o22 = o[8];
+        for (int k = 0; k < K; k++) {
+            /* F = R P R^T by the double angle (tp_partial._turned), symmetric */
+            const double fii = hs + hd * c2[k] - pij * s2[k], fjj = hs - hd * c2[k] + pij * s2[k];
+            const double fij = hd * s2[k] + pij * c2[k];
+            const double fia = c[k] * pia - s[k] * pja, fja = s[k] * pia + c[k] * pja, faa = paa;
+            const double r0 = c[k] * mi - s[k] * mj, r1 = s[k] * mi + c[k] * mj, r2 = ma;
+            const double t00 = fii + o00, t01 = fij + o01, t02 = fia + o02, t10 = fij + o10, t11 = fjj + o11;
+            const double t12 = fja + o12, t20 = fia + o20, t21 = fja + o21, t22 = faa + o22;
+            const double g0 = ((t00 * y0 + t01 * y1) + t02 * y2) - h0 - ((fii * r0 + fij * r1) + fia * r2);
+            const double g1 = ((t10 * y0 + t11 * y1) + t12 * y2) - h1 - ((fij * r0 + fjj * r1) + fja * r2);
+            const double g2 = ((t20 * y0 + t21 * y1) + t22 * y2) - h2 - ((fia * r0 + fja * r1) + faa * r2);
+            /* S = inv_sym(Pt), the upper triangle read */
+            const double cA = t11 * t22 - t12 * t12, cB = t02 * t12 - t01 * t22, cC = t01 * t12 - t02 * t11;
+            const double cD = t00 * t22 - t02 * t02, cE = t01 * t02 - t00 * t12, cF = t00 * t11 - t01 * t01;
+            const double rd = 1.0 / (t00 * cA + t01 * cB + t02 * cC);
+            const double s00 = cA * rd, s11 = cD * rd, s22 = cF * rd, s01 = cB * rd, s02 = cC * rd, s12 = cE * rd;
+            /* FS = F S */
+            const double a00 = (fii * s00 + fij * s01) + fia * s02, a01 = (fii * s01 + fij * s11) + fia * s12;
+            const double a02 = (fii * s02 + fij * s12) + fia * s22;
+            const double a10 = (fij * s00 + fjj * s01) + fja * s02, a11 = (fij * s01 + fjj * s11) + fja * s12;
+            const double a12 = (fij * s02 + fjj * s12) + fja * s22;
+            const double a20 = (fia * s00 + fja * s01) + faa * s02, a21 = (fia * s01 + fja * s11) + faa * s12;
+            const double a22 = (fia * s02 + fja * s12) + faa * s22;
+            W[0][k] += (a00 * fii + a01 * fij) + a02 * fia;
+            W[1][k] += (a00 * fij + a01 * fjj) + a02 * fja;
+            W[2][k] += (a00 * fia + a01 * fja) + a02 * faa;
+            W[3][k] += (a10 * fii + a11 * fij) + a12 * fia;
+            W[4][k] += (a10 * fij + a11 * fjj) + a12 * fja;
+            W[5][k] += (a10 * fia + a11 * fja) + a12 * faa;
+            W[6][k] += (a20 * fii + a21 * fij) + a22 * fia;
+            W[7][k] += (a20 * fij + a21 * fjj) + a22 * fja;
+            W[8][k] += (a20 * fia + a21 * fja) + a22 * faa;
+            v[0][k] += (a00 * g0 + a01 * g1) + a02 * g2;
+            v[1][k] += (a10 * g0 + a11 * g1) + a12 * g2;
+            v[2][k] += (a20 * g0 + a21 * g1) + a22 * g2;
+            const double sg0 = (s00 * g0 + s01 * g1) + s02 * g2, sg1 = (s01 * g0 + s11 * g1) + s12 * g2;
+            const double sg2 = (s02 * g0 + s12 * g1) + s22 * g2;
+            gsg[k] += g0 * sg0 + g1 * sg1 + g2 * sg2;
+            tr[k] += fii + fjj + faa;
+        }
+    }
+    for (int k = 0; k < K; k++) {
+        for (int r = 0; r < 3; r++) {
+            for (int e = 0; e < 3; e++) out[k].W[3 * ax[r] + ax[e]] = weight * W[3 * r + e][k];
+            out[k].v[ax[r]] = weight * v[r][k];
+        }
+        out[k].gsg = weight * gsg[k];
+        out[k].trace_f = tr[k];
+    }
+}
+
+/* x = M^-1 r for a 3 x 3 M, by Gaussian elimination with partial pivoting (as LAPACK's gesv) */
+static void solve3(const double *M, const double *r, double *x) {
+    double a[3][4];
+    for (int k = 0; k < 3; k++) {
+        for (int c = 0; c < 3; c++) a[k][c] = M[3 * k + c];
+        a[k][3] = r[k];
+    }
+    for (int c = 0; c < 3; c++) {
+        int p = c;
+        for (int k = c + 1; k < 3; k++)
+            if (fabs(a[k][c]) > fabs(a[p][c])) p = k;
+        if (p != c)
+            for (int e = 0; e < 4; e++) {
+                double tmp = a[c][e];
+                a[c][e] = a[p][e];
+                a[p][e] = tmp;
+            }
+        for (int k = c + 1; k < 3; k++) {
+            double f = a[k][c] / a[c][c];
+            for (int e = c; e < 4; e++) a[k][e] -= f * a[c][e];
+        }
+    }
+    for (int k = 2; k >= 0; k--) {
+        double acc = a[k][3];
+        for (int e = k + 1; e < 3; e++) acc -= a[k][e] * x[e];
+        x[k] = acc / a[k][k];
+    }
+}
+
+/* numpy's remainder of a by b > 0 (the sign of b) */
+static double np_mod(double a, double b) {
+    double r = fmod(a, b);
+    if (r) {
+        if ((b < 0) != (r < 0)) r += b;
+    } else {
+        r = copysign(0.0, b);
+    }
+    return r;
+}
+
+/* tp_partial._yaw_costs from the terms: the cost, the origin b and the data part of the cost */
+static double yaw_cost(const Yaw *Y, const YawTerms *T, double th, double *b, double *data) {
+    if (!Y->prior) {
+        solve3(T->W, T->v, b);
+        double cost = T->gsg - (b[0] * T->v[0] + b[1] * T->v[1] + b[2] * T->v[2]);
+        *data = cost;
+        return cost;
+    }
+    double M[9], r[3], Wb[3], d[3], dL[3];
+    for (int e = 0; e < 9; e++) M[e] = T->W[e] + Y->L[e];
+    for (int k = 0; k < 3; k++) r[k] = T->v[k] + (Y->L[3 * k] * Y->mu[0] + Y->L[3 * k + 1] * Y->mu[1] + Y->L[3 * k + 2] * Y->mu[2]);
+    solve3(M, r, b);
+    for (int k = 0; k < 3; k++) {
+        Wb[k] = (T->W[3 * k] * b[0] + T->W[3 * k + 1] * b[1]) + T->W[3 * k + 2] * b[2];
+        d[k] = b[k] - Y->mu[k];
+    }
+    for (int k = 0; k < 3; k++) dL[k] = d[0] * Y->L[k] + d[1] * Y->L[3 + k] + d[2] * Y->L[6 + k];
+    double bv = b[0] * T->v[0] + b[1] * T->v[1] + b[2] * T->v[2];
+    double bWb = b[0] * Wb[0] + b[1] * Wb[1] + b[2] * Wb[2];
+    *data = T->gsg - 2.0 * bv + bWb;
+    double cost = *data + (d[0] * dL[0] + d[1] * dL[1] + d[2] * dL[2]);
+    if (Y->yaw_prior) {
+        double w = np_mod(th - Y->yaw_mean + M_PI, 2.0 * M_PI) - M_PI;
+        cost += w * w / Y->yaw_var;
+    }
+    return cost;
+}
+
+/* Parse the arrays and the prior of a yaw kernel call into Y (buffers into bs). 0 on success. */
+static int yaw_setup(Yaw *Y, Bufs *bs, PyObject *oy, PyObject *omean, PyObject *oprec, PyObject *oPo, PyObject *oho,
+                     int axis, PyObject *oprior, const char *who) {
+    if (axis < 0 || axis > 2) {
+        PyErr_Format(PyExc_ValueError, "em_kernel.%s: axis must be 0, 1 or 2", who);
+        return -1;
+    }
+    Y->axis = axis;
+    Y->i = axis == 0 ? 1 : 0;
+    Y->j = axis == 2 ? 1 : 2;
+    Py_ssize_t n;
+    if (!(Y->y = take(bs, oy, -1, &n, 0, who, "y"))) return -1;
+    if (n % 3 || n == 0) {
+        PyErr_Format(PyExc_ValueError, "em_kernel.%s: y must be (m, 3) with m >= 1", who);
+        return -1;
+    }
+    Y->m = n / 3;
+    if (!(Y->mean = take(bs, omean, 3 * Y->m, NULL, 0, who, "mean"))) return -1;
+    if (!(Y->prec = take(bs, oprec, 9 * Y->m, NULL, 0, who, "prec"))) return -1;
+    if (!(Y->Po = take(bs, oPo, 9 * Y->m, NULL, 0, who, "P_o"))) return -1;
+    if (!(Y->ho = take(bs, oho, 3 * Y->m, NULL, 0, who, "h_o"))) return -1;
+    Y->prior = Y->yaw_prior = 0;
+    if (oprior == Py_None) return 0;
+    /* (precision: 9 floats, mean: 3 floats, yaw mean or None, yaw variance or None) */
+    PyObject *L, *mu, *ym, *yv;
+    if (!PyArg_ParseTuple(oprior, "OOOO", &L, &mu, &ym, &yv)) return -1;
+    PyObject *sL = PySequence_Fast(L, "prior precision"), *smu = PySequence_Fast(mu, "prior mean");
+    if (!sL || !smu || PySequence_Fast_GET_SIZE(sL) != 9 || PySequence_Fast_GET_SIZE(smu) != 3) {
+        Py_XDECREF(sL);
+        Py_XDECREF(smu);
+        if (!PyErr_Occurred()) PyErr_Format(PyExc_ValueError, "em_kernel.%s: the prior needs 9 + 3 values", who);
+        return -1;
+    }
+    for (int e = 0; e < 9; e++) Y->L[e] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(sL, e));
+    for (int e = 0; e < 3; e++) Y->mu[e] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(smu, e));
+    Py_DECREF(sL);
+    Py_DECREF(smu);
+    Y->prior = 1;
+    if (ym != Py_None && yv != Py_None) {
+        Y->yaw_prior = 1;
+        Y->yaw_mean = PyFloat_AsDouble(ym);
+        Y->yaw_var = PyFloat_AsDouble(yv);
+    }
+    return PyErr_Occurred() ? -1 : 0;
+}
+
+static const char yaw_costs_doc[] =
+    "yaw_costs(y, mean, prec, P_o, h_o, axis, prior, thetas, costs, origins)\n"
+    "--\n\n"
+    "tpinfer.tp_partial._yaw_costs on every step: the cost (K,) and the origin (K, 3) of each yaw of thetas (K,).\n"
+    "y, mean (m, 3): the observed points and the frame's local means; prec (m, 3, 3) its local precisions;\n"
+    "P_o (m, 3, 3), h_o (m, 3): the other frames' world precision and information; prior: None or\n"
+    "(precision (9 floats), mean (3), yaw mean or None, yaw variance or None).";
+
+static PyObject *k_yaw_costs(PyObject *self, PyObject *args) {
+    (void)self;
+    PyObject *oy, *omean, *oprec, *oPo, *oho, *oprior, *oth, *oc, *oo;
+    int axis;
+    if (!PyArg_ParseTuple(args, "OOOOOiOOOO", &oy, &omean, &oprec, &oPo, &oho, &axis, &oprior, &oth, &oc, &oo))
+        return NULL;
+    Bufs bs = {.n = 0};
+    Yaw Y;
+    Py_ssize_t K;
+    double *th, *costs, *origins;
+    if (yaw_setup(&Y, &bs, oy, omean, oprec, oPo, oho, axis, oprior, "yaw_costs") < 0) goto fail;
+    if (!(th = take(&bs, oth, -1, &K, 0, "yaw_costs", "thetas"))) goto fail;
+    if (!(costs = take(&bs, oc, K, NULL, 1, "yaw_costs", "costs"))) goto fail;
+    if (!(origins = take(&bs, oo, 3 * K, NULL, 1, "yaw_costs", "origins"))) goto fail;
+    Py_BEGIN_ALLOW_THREADS
+    YawTerms T[64];
+    double data;
+    for (Py_ssize_t k0 = 0; k0 < K; k0 += 64) { /* in blocks of 64 angles */
+        int nk = K - k0 < 64 ? (int)(K - k0) : 64;
+        yaw_terms(&Y, th + k0, nk, 1, 1.0, T);
+        for (int k = 0; k < nk; k++) costs[k0 + k] = yaw_cost(&Y, &T[k], th[k0 + k], origins + 3 * (k0 + k), &data);
+    }
+    Py_END_ALLOW_THREADS
+    release_all(&bs);
+    Py_RETURN_NONE;
+fail:
+    release_all(&bs);
+    return NULL;
+}
+
+
+static const char yaw_search_doc[] =
+    "yaw_search(y, mean, prec, P_o, h_o, axis, prior, theta0, levels)\n"
+    "--\n\n"
+    "tpinfer.tp_partial._yaw_search: the global minimum over yaw of the planar likelihood by nested grids.\n"
+    "Arguments as yaw_costs; theta0 the centre of the first grid; levels: ((n, half-width, steps), ...), as\n"
+    "tp_partial.YAW_LEVELS and LEVEL_STEPS. Returns (theta, b (3 floats), cost, data cost, W (9 floats, the\n"
+    "summed P_f P_t^-1 P_f at theta), trace of the summed P_f).";
+
+static PyObject *k_yaw_search(PyObject *self, PyObject *args) {
+    (void)self;
+    PyObject *oy, *omean, *oprec, *oPo, *oho, *oprior, *olev;
+    int axis;
+    double theta0;
+    if (!PyArg_ParseTuple(args, "OOOOOiOdO", &oy, &omean, &oprec, &oPo, &oho, &axis, &oprior, &theta0, &olev))
+        return NULL;
+    int ns[MAX_LEVELS], steps[MAX_LEVELS], nl;
+    double halves[MAX_LEVELS];
+    PyObject *sl = PySequence_Fast(olev, "levels");
+    if (!sl) return NULL;
+    nl = (int)PySequence_Fast_GET_SIZE(sl);
+    if (nl < 1 || nl > MAX_LEVELS) {
+        Py_DECREF(sl);
+        PyErr_SetString(PyExc_ValueError, "em_kernel.yaw_search: give 1 to 8 levels");
+        return NULL;
+    }
+    for (int l = 0; l < nl; l++) {
+        if (!PyArg_ParseTuple(PySequence_Fast_GET_ITEM(sl, l), "idi", &ns[l], &halves[l], &steps[l])) {
+            Py_DECREF(sl);
+            return NULL;
+        }
+        if (ns[l] < 2 || ns[l] > MAX_GRID || steps[l] < 1) {
+            Py_DECREF(sl);
+            PyErr_SetString(PyExc_ValueError, "em_kernel.yaw_search: a level needs 2 to 64 angles and steps >= 1");
+            return NULL;
+        }
+    }
+    Py_DECREF(sl);
+    Bufs bs = {.n = 0};
+    Yaw Y;
+    if (yaw_setup(&Y, &bs, oy, omean, oprec, oPo, oho, axis, oprior, "yaw_search") < 0) {
+        release_all(&bs);
+        return NULL;
+    }
+    double best = theta0, b[3], cost, data;
+    YawTerms T;
+    Py_BEGIN_ALLOW_THREADS
+    double th[MAX_GRID], costs[MAX_GRID], bb[3], dd;
+    YawTerms terms[MAX_GRID];
+    Py_ssize_t m = Y.m;
+    for (int l = 0; l < nl; l++) {
+        int n = ns[l], endpoint = halves[l] < M_PI;
+        double half = halves[l], step = (half - (-half)) / (double)(endpoint ? n - 1 : n); /* numpy's linspace */
+        for (int k = 0; k < n; k++) th[k] = best + ((double)k * step + (-half));
+        if (endpoint) th[n - 1] = best + half;
+        Py_ssize_t stride = m / steps[l] > 1 ? m / steps[l] : 1;
+        double weight = (double)m / (double)((m + stride - 1) / stride);
+        int kmin = 0;
+        yaw_terms(&Y, th, n, stride, weight, terms);
+        for (int k = 0; k < n; k++) {
+            costs[k] = yaw_cost(&Y, &terms[k], th[k], bb, &dd);
+            if (costs[k] < costs[kmin]) kmin = k;
+        }
+        best = th[kmin];
+        if (half < M_PI && kmin > 0 && kmin < n - 1) { /* tp_partial._parabola_vertex */
+            double c0 = costs[kmin - 1], c1 = costs[kmin], c2 = costs[kmin + 1];
+            double h = th[1] - th[0], curv = c0 - 2.0 * c1 + c2;
+            if (curv > 0) best = th[kmin] + 0.5 * h * (c0 - c2) / curv;
+        }
+    }
+    yaw_terms(&Y, &best, 1, 1, 1.0, &T);
+    cost = yaw_cost(&Y, &T, best, b, &data);
+    Py_END_ALLOW_THREADS
+    release_all(&bs);
+    return Py_BuildValue("dNddNd", best, tuple_of(b, 3), cost, data, tuple_of(T.W, 9), T.trace_f);
+}
+
+/* ---- open-end DTW (tpinfer.phase.dtw_prefix_costs) ---- */
+
+static const char dtw_doc[] =
+    "dtw_last_row(s1, s2, K, out)\n"
+    "--\n\n"
+    "The last row of the accumulated DTW cost matrix of s1 (n, K) against s2 (T, K), squared Euclidean steps,\n"
+    "no window: out[j] = the cheapest sum over a warping path of all of s1 and s2[:j + 1] (dtaidistance's\n"
+    "warping_paths before its square root, the numbers tpinfer.phase reads off its last row).";
+
+#define DTW_ROWS 4
+
+/* One cell of the recurrence: the step cost plus the cheapest of the three cells before it */
+static inline double dtw_cell(double d, double diag, double up, double left) {
+    double best = diag < up ? diag : up;
+    return d + (left < best ? left : best);
+}
+
+/* Rows i0 .. i0 + R - 1 of the accumulated matrix from the row above them (prev, T + 1 values), the last into
+ * next. The rows run as a wavefront, row r one column behind row r - 1, so that their dependency chains
+ * interleave: cell (r, j) needs (r, j - 1), (r - 1, j) and (r - 1, j - 1), all computed at earlier steps.
+ * cur[r] is row r's value of the last step, old[r] the one before. */
+static void dtw_rows(const double *d, Py_ssize_t T, int R, const double *prev, double *next) {
+    double cur[DTW_ROWS], old[DTW_ROWS], v[DTW_ROWS];
+    for (int r = 0; r < R; r++) cur[r] = old[r] = INFINITY;
+    next[0] = INFINITY;
+    Py_ssize_t step = 0, last = T + R - 1;
+    for (; step < last; step++) {
+        if (R == DTW_ROWS && step >= DTW_ROWS - 1 && step < T) break; /* every row active: the loop below */
+        for (int r = 0; r < R; r++) {
+            Py_ssize_t j = step - r;
+            v[r] = (j < 0 || j >= T) ? cur[r]
+                                     : dtw_cell(d[r * T + j], r ? old[r - 1] : prev[j], r ? cur[r - 1] : prev[j + 1],
+                                                cur[r]);
+        }
+        for (int r = 0; r < R; r++) {
+            Py_ssize_t j = step - r;
+            if (j < 0 || j >= T) continue;
+            old[r] = cur[r];
+            cur[r] = v[r];
+            if (r == R - 1) next[j + 1] = v[r];
+        }
+    }
+    if (step < last) { /* four rows, all active: unrolled */
+        const double *d0 = d, *d1 = d + T, *d2 = d + 2 * T, *d3 = d + 3 * T;
+        double c0 = cur[0], c1 = cur[1], c2 = cur[2], c3 = cur[3], o0 = old[0], o1 = old[1], o2 = old[2];
+        for (; step < T; step++) {
+            double v0 = dtw_cell(d0[step], prev[step], prev[step + 1], c0);
+            double v1 = dtw_cell(d1[step - 1], o0, c0, c1);
+            double v2 = dtw_cell(d2[step - 2], o1, c1, c2);
+            double v3 = dtw_cell(d3[step - 3], o2, c2, c3);
+            o0 = c0; o1 = c1; o2 = c2;
+            c0 = v0; c1 = v1; c2 = v2; c3 = v3;
+            next[step - 2] = v3;
+        }
+        cur[0] = c0; cur[1] = c1; cur[2] = c2; cur[3] = c3;
+        old[0] = o0; old[1] = o1; old[2] = o2;
+        for (; step < last; step++) { /* the rows end one after the other */
+            for (int r = 0; r < R; r++) {
+                Py_ssize_t j = step - r;
+                v[r] = (j < 0 || j >= T) ? cur[r]
+                                         : dtw_cell(d[r * T + j], r ? old[r - 1] : prev[j],
+                                                    r ? cur[r - 1] : prev[j + 1], cur[r]);
+            }
+            for (int r = 0; r < R; r++) {
+                Py_ssize_t j = step - r;
+                if (j < 0 || j >= T) continue;
+                old[r] = cur[r];
+                cur[r] = v[r];
+                if (r == R - 1) next[j + 1] = v[r];
+            }
+        }
+    }
+}
+
+/* The step costs of one row: d[j] = sum_k (a_k - s2[j, k])^2, the components summed in order (s2t: s2
+ * component-first). Written out for K = 3 and 6 (positions; positions and velocities), so that the sum over
+ * the components stays in registers and the steps vectorise. */
+#define STEP_COSTS_K(KK)                                                                                       \
+    for (Py_ssize_t jj = 0; jj < T; jj++) {                                                                    \
+        double acc = 0.0;                                                                                      \
+        for (int k = 0; k < KK; k++) {                                                                         \
+            double e = a[k] - s2t[k * T + jj];                                                                 \
+            acc += e * e;                                                                                      \
+        }                                                                                                      \
+        d[jj] = acc;                                                                                           \
+    }
+
+VECTOR_CLONES static void step_costs(const double *a, const double *s2t, Py_ssize_t T, int K, double *d) {
+    if (K == 2) {
+        STEP_COSTS_K(2)
+    } else if (K == 3) {
+        STEP_COSTS_K(3)
+    } else if (K == 4) {
+        STEP_COSTS_K(4)
+    } else if (K == 6) {
+        STEP_COSTS_K(6)
+    } else {
+        STEP_COSTS_K(K)
+    }
+}
+
+static PyObject *k_dtw_last_row(PyObject *self, PyObject *args) {
+    (void)self;
+    PyObject *o1, *o2, *oo;
+    int K;
+    if (!PyArg_ParseTuple(args, "OOiO", &o1, &o2, &K, &oo)) return NULL;
+    if (K < 1) {
+        PyErr_SetString(PyExc_ValueError, "em_kernel.dtw_last_row: K must be >= 1");
+        return NULL;
+    }
+    Bufs bs = {.n = 0};
+    Py_ssize_t n1, n2;
+    double *s1 = take(&bs, o1, -1, &n1, 0, "dtw_last_row", "s1");
+    double *s2 = s1 ? take(&bs, o2, -1, &n2, 0, "dtw_last_row", "s2") : NULL;
+    if (!s2) {
+        release_all(&bs);
+        return NULL;
+    }
+    Py_ssize_t n = n1 / K, T = n2 / K;
+    if (n < 1 || T < 1 || n * K != n1 || T * K != n2) {
+        release_all(&bs);
+        PyErr_SetString(PyExc_ValueError, "em_kernel.dtw_last_row: s1 and s2 must be (n, K) and (T, K)");
+        return NULL;
+    }
+    double *out = take(&bs, oo, T, NULL, 1, "dtw_last_row", "out");
+    double *work = out ? PyMem_Malloc(((DTW_ROWS + 2) * T + 2 * (T + 1) + K * T) * sizeof(double)) : NULL;
+    if (!work) {
+        release_all(&bs);
+        return out ? PyErr_NoMemory() : NULL;
+    }
+    Py_BEGIN_ALLOW_THREADS
+    double *prev = work, *next = work + (T + 1), *d = work + 2 * (T + 1), *s2t = d + DTW_ROWS * T;
+    for (Py_ssize_t jj = 0; jj < T; jj++) /* s2 component-first, so that the step costs vectorise */
+        for (int k = 0; k < K; k++) s2t[k * T + jj] = s2[jj * K + k];
+    prev[0] = 0.0;
+    for (Py_ssize_t jj = 1; jj <= T; jj++) prev[jj] = INFINITY;
+    for (Py_ssize_t i0 = 0; i0 < n; i0 += DTW_ROWS) {
+        int R = n - i0 < DTW_ROWS ? (int)(n - i0) : DTW_ROWS;
+        for (int r = 0; r < R; r++) step_costs(s1 + (i0 + r) * K, s2t, T, K, d + r * T);
+        dtw_rows(d, T, R, prev, next);
+        double *tmp = prev;
+        prev = next;
+        next = tmp;
+    }
+    memcpy(out, prev + 1, T * sizeof(double));
+    Py_END_ALLOW_THREADS
+    PyMem_Free(work);
+    release_all(&bs);
+    Py_RETURN_NONE;
+}
+
+/* ---- the DTW alignment's means (tpinfer.tp_em.dtw_align) ---- */
+
+static const char align_doc[] =
+    "align(path, observed, D, T, out)\n"
+    "--\n\n"
+    "tpinfer.tp_em.dtw_align after the warping path: out (T, D) the mean of the points of observed (n, D) that\n"
+    "path (a list of (i, j) pairs, j running through 0 .. T - 1 in order) pairs with each reference step j;\n"
+    "returns the largest |i (T - 1) / (n - 1) - j|, truncated to an integer.";
+
+static PyObject *k_align(PyObject *self, PyObject *args) {
+    (void)self;
+    PyObject *opath, *oobs, *oo;
+    int D;
+    Py_ssize_t T;
+    if (!PyArg_ParseTuple(args, "OOinO", &opath, &oobs, &D, &T, &oo)) return NULL;
+    PyObject *seq = PySequence_Fast(opath, "path");
+    if (!seq) return NULL;
+    Bufs bs = {.n = 0};
+    Py_ssize_t nobs, L = PySequence_Fast_GET_SIZE(seq);
+    double *obs = D >= 1 ? take(&bs, oobs, -1, &nobs, 0, "align", "observed") : NULL;
+    double *out = obs ? take(&bs, oo, T * (Py_ssize_t)D, NULL, 1, "align", "out") : NULL;
+    if (!out) {
+        if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "em_kernel.align: D must be >= 1");
+        goto fail;
+    }
+    Py_ssize_t n = nobs / D, jprev = -1, count = 0;
+    double scale = (double)(T - 1) / (double)(n - 1 > 1 ? n - 1 : 1), shift = 0.0;
+    for (Py_ssize_t k = 0; k < L; k++) {
+        PyObject *pair = PySequence_Fast_GET_ITEM(seq, k);
+        Py_ssize_t i, j;
+        if (!PyTuple_Check(pair) || PyTuple_GET_SIZE(pair) != 2) {
+            PyErr_SetString(PyExc_ValueError, "em_kernel.align: the path must hold (i, j) pairs");
+            goto fail;
+        }
+        i = PyLong_AsSsize_t(PyTuple_GET_ITEM(pair, 0));
+        j = PyLong_AsSsize_t(PyTuple_GET_ITEM(pair, 1));
+        if (PyErr_Occurred()) goto fail;
+        if (i < 0 || i >= n || j < 0 || j >= T || (j != jprev && j != jprev + 1)) {
+            PyErr_SetString(PyExc_ValueError, "em_kernel.align: a path index is out of range or skips a step");
+            goto fail;
+        }
+        double *o = out + j * D;
+        const double *x = obs + i * D;
+        if (j != jprev) {
+            if (jprev >= 0)
+                for (int d = 0; d < D; d++) out[jprev * D + d] /= (double)count;
+            for (int d = 0; d < D; d++) o[d] = x[d];
+            count = 1;
+            jprev = j;
+        } else {
+            for (int d = 0; d < D; d++) o[d] += x[d];
+            count++;
+        }
+        double dev = fabs((double)i * scale - (double)j);
+        if (dev > shift) shift = dev;
+    }
+    if (jprev != T - 1) {
+        PyErr_SetString(PyExc_ValueError, "em_kernel.align: the path does not end at the last reference step");
+        goto fail;
+    }
+    for (int d = 0; d < D; d++) out[jprev * D + d] /= (double)count;
+    Py_DECREF(seq);
+    release_all(&bs);
+    return PyLong_FromLong((long)shift);
+fail:
+    Py_DECREF(seq);
+    release_all(&bs);
+    return NULL;
+}
+
 static PyMethodDef methods[] = {
+    {"world", k_world, METH_VARARGS, world_doc},
+    {"product", k_product, METH_VARARGS, product_doc},
+    {"yaw_costs", k_yaw_costs, METH_VARARGS, yaw_costs_doc},
+    {"yaw_search", k_yaw_search, METH_VARARGS, yaw_search_doc},
+    {"dtw_last_row", k_dtw_last_row, METH_VARARGS, dtw_doc},
+    {"align", k_align, METH_VARARGS, align_doc},
     {"planar", em_planar, METH_VARARGS, planar_doc},
     {NULL, NULL, 0, NULL},
 };

@@ -60,15 +60,26 @@ def yaw_of(A: np.ndarray, axis: int) -> float:
 def mean_offsets(frames: Sequence[Mapping[str, Frame]], held: Mapping[str, str], axis: int
                  ) -> dict[str, tuple[str, float]]:
     """``{frame: (reference, circular mean of yaw(frame) - yaw(reference) over the demonstrations [rad])}``."""
+    return {name: (ref, circular_mean(rel)) for name, (ref, rel) in relative_yaws(frames, held, axis).items()}
+
+
+def relative_yaws(frames: Sequence[Mapping[str, Frame]], held: Mapping[str, str], axis: int
+                  ) -> dict[str, tuple[str, np.ndarray]]:
+    """``{frame: (reference, yaw(frame) - yaw(reference) per demonstration (N,) [rad])}`` (what :func:`mean_offsets`
+    averages)."""
     out = {}
     for name, ref in held.items():
         missing = [i for i, fr in enumerate(frames) if ref not in fr]
         if missing:
             raise UnknownFrameError(f"TPInference: held_yaw reference {ref!r} of frame {name!r} is missing in "
                                     f"training demonstration {missing[0]}; give it in every demonstration's frames")
-        rel = [yaw_of(fr[name].A, axis) - yaw_of(fr[ref].A, axis) for fr in frames]
-        out[name] = (ref, math.atan2(float(np.mean(np.sin(rel))), float(np.mean(np.cos(rel)))))
+        out[name] = (ref, np.array([yaw_of(fr[name].A, axis) - yaw_of(fr[ref].A, axis) for fr in frames]))
     return out
+
+
+def circular_mean(angles: np.ndarray) -> float:
+    """The circular mean of ``angles`` [rad], ``atan2(mean sin, mean cos)``."""
+    return math.atan2(float(np.mean(np.sin(angles))), float(np.mean(np.cos(angles))))
 
 
 def hold(frames: dict[str, Frame], known: Mapping[str, Frame], target: np.ndarray, names: Sequence[str],
@@ -103,4 +114,4 @@ def hold(frames: dict[str, Frame], known: Mapping[str, Frame], target: np.ndarra
     return held
 
 
-__all__ = ["check_held_yaw", "hold", "mean_offsets", "yaw_of"]
+__all__ = ["check_held_yaw", "circular_mean", "hold", "mean_offsets", "relative_yaws", "yaw_of"]

@@ -28,9 +28,10 @@ positions and velocity: cuppile 0.9 observed 0.071 / 0.280 -> 0.026 / 0.041,
 1.0 observed 0.156 / 0.380 -> 0.045 / 0.060; tower 0.9 0.045 / 0.129 ->
 0.011 / 0.038; drink 0.9 0.010 / 0.016 -> 0.035 / 0.041 (tests/test_phase_late.py).
 
-The accumulated cost matrix comes from the maintained C implementation of
-``dtaidistance`` (``dtw_ndim.warping_paths``); the open end is read off its
-last row.
+The open end is the last row of the accumulated cost matrix: computed by the compiled kernel
+(:mod:`tpinfer.kernels`, two rows at a time) or, without it, read off the matrix of the maintained C
+implementation of ``dtaidistance`` (``dtw_ndim.warping_paths``); the two agree to the last bit on
+the tests' inputs (tests/test_kernels.py).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ from __future__ import annotations
 import numpy as np
 from dtaidistance import dtw_ndim
 
+from tpinfer import kernels
 from tpinfer._validate import as_trajectory, positive_number
 from tpinfer.errors import ParameterError, ShapeError
 
@@ -54,9 +56,18 @@ def dtw_prefix_costs(partial: np.ndarray, reference: np.ndarray) -> np.ndarray:
         ``reference[: j + 1]``.
     """
     partial, reference = _checked_pair(partial, reference)
-    _, paths = dtw_ndim.warping_paths(
-        np.ascontiguousarray(partial), np.ascontiguousarray(reference), use_c=True
-    )
+    return _last_row(partial, reference)
+
+
+def _last_row(partial: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """The open end of the accumulated DTW cost matrix (the root of each accumulated squared distance): compiled
+    when the kernels are (:mod:`tpinfer.kernels`), else the last row of ``dtaidistance``'s matrix."""
+    if kernels.compiled is not None:
+        out = np.empty(reference.shape[0])
+        kernels.compiled.dtw_last_row(np.ascontiguousarray(partial), np.ascontiguousarray(reference),
+                                      partial.shape[1], out)
+        return np.sqrt(out, out=out)
+    _, paths = dtw_ndim.warping_paths(np.ascontiguousarray(partial), np.ascontiguousarray(reference), use_c=True)
     return np.asarray(paths[-1, 1:], dtype=np.float64)
 
 
@@ -96,11 +107,7 @@ def dtw_prefix_costs_with_velocity(partial: np.ndarray, reference: np.ndarray, p
     partial, reference = _checked_pair(partial, reference)
     if not (np.isfinite(partial_dt) and partial_dt > 0 and np.isfinite(reference_dt) and reference_dt > 0):
         raise ShapeError(f"phase estimation: sample periods must be > 0 s, got {partial_dt}, {reference_dt}")
-    _, paths = dtw_ndim.warping_paths(
-        np.ascontiguousarray(_with_velocity(partial, partial_dt, weight)),
-        np.ascontiguousarray(_with_velocity(reference, reference_dt, weight)), use_c=True,
-    )
-    return np.asarray(paths[-1, 1:], dtype=np.float64)
+    return _last_row(_with_velocity(partial, partial_dt, weight), _with_velocity(reference, reference_dt, weight))
 
 
 def estimate_phase(partial: np.ndarray, reference: np.ndarray) -> float:

@@ -42,6 +42,7 @@ from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation
 from scipy.special import expit
 
+from tpinfer import kernels
 from tpinfer.frame_relations import FrameRelation
 from tpinfer.frames import Frame
 from tpinfer.retrieval import product_gaussian
@@ -141,6 +142,12 @@ def retrieve_per_step(means: np.ndarray, precisions: np.ndarray, A: np.ndarray, 
     """Eq 3.3-3.6 with a frame per step: means (F, T, D), precisions (F, T, D, D), A (F, T, D, D),
     b (F, T, D); ``rotations``: every A is a rotation (its inverse its transpose). Returns the mean
     (T, D) and covariance (T, D, D)."""
+    F, T, D = means.shape
+    if kernels.compiled is not None and D in (2, 3):  # the same arithmetic compiled (tpinfer.kernels)
+        P, h = np.empty((T, D, D)), np.empty((T, D))
+        kernels.compiled.world(np.ascontiguousarray(means), np.ascontiguousarray(precisions), np.ascontiguousarray(A),
+                               np.ascontiguousarray(b), D, True, bool(rotations), P, h)
+        return product_gaussian(P, h)
     a_inv = np.swapaxes(A, -1, -2) if rotations else np.linalg.inv(A)
     prec = np.swapaxes(a_inv, -1, -2) @ precisions @ a_inv  # (F, T, D, D), eq 3.4 as precisions
     mu = np.einsum("ftij,ftj->fti", A, means) + b  # eq 3.3

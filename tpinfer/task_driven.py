@@ -17,7 +17,6 @@ import numpy as np
 from tpinfer._validate import as_float_array, require_finite
 from tpinfer.errors import InsufficientDataError, NotFittedError, ParameterError, ShapeError, UnknownFrameError
 from tpinfer.frames import Frame
-from tpinfer.gaussians import regularize_covariance
 from tpinfer.params import Params
 
 #: Thesis value of λ in eq 3.1, in [m²] for positions in metres: a floor of
@@ -54,30 +53,59 @@ def local_points(frame_names: Sequence[str], X: np.ndarray, frames: Sequence[Map
 class LocalMoments:
     """Per-frame, per-step mean and eigen-decomposed covariance of local points: what eq 3.1 regularises.
 
-    Computed once, they give the regularised covariance at any λ (:meth:`covariances`), so a
-    leave-one-out search fits one fold at several λ without decomposing again.
+    Computed once, they give the regularised covariance, its inverse and the eq 3.2 log-density at any λ
+    (:meth:`covariances`, :meth:`precisions`, :meth:`log_density`), so a leave-one-out search fits one fold at
+    several λ without decomposing again.
 
     Attributes:
         means: (F, T, D) per-step means, in [m].
-        kept: (F, T, D, D) ``V D Vᵀ`` of eq 3.1 (the ``n_keep`` largest eigen-components of the
-            unbiased (N - 1) covariance; zero for N = 1), in [m²].
+        evals: (F, T, D) the eigenvalues of the unbiased (N - 1) covariance, ascending, clipped at 0, the
+            ``D - n_keep`` smallest set to 0 (eq 3.1 keeps the ``n_keep`` largest), in [m²]; zero for N = 1.
+        evecs: (F, T, D, D) their eigenvectors (columns).
+        kept: (F, T, D, D) ``V D Vᵀ`` of eq 3.1, in [m²].
     """
 
-    def __init__(self, means: np.ndarray, kept: np.ndarray) -> None:
-        self.means, self.kept = means, kept
+    def __init__(self, means: np.ndarray, evals: np.ndarray, evecs: np.ndarray, deviations: np.ndarray) -> None:
+        self.means, self.evals, self.evecs = means, evals, evecs
+        self.kept = (evecs * evals[..., None, :]) @ np.swapaxes(evecs, -1, -2)
+        self._deviations = deviations
+        self._squares: np.ndarray | None = None
 
     @classmethod
     def of(cls, local: np.ndarray, n_keep: int | None = None) -> LocalMoments:
-        """The moments of ``local`` (F, N, T, D), keeping ``n_keep`` eigen-components (None: all)."""
-        N = local.shape[1]
+        """The moments of ``local`` (F, N, T, D), keeping ``n_keep`` eigen-components (None: all); eq 3.1's
+        decomposition as :func:`tpinfer.gaussians.regularize_covariance` does it."""
+        N, D = local.shape[1], local.shape[3]
         means = local.mean(axis=1)  # (F, T, D)
         diff = local - means[:, None]
         raw = np.einsum("fntd,fnte->ftde", diff, diff) / max(N - 1, 1)  # N = 1: zero, eq 3.1 gives λI
-        return cls(means, regularize_covariance(raw, n_keep=n_keep, reg=0.0))
+        require_finite(raw, "TaskDrivenModel: the local covariances")
+        evals, evecs = np.linalg.eigh(0.5 * (raw + np.swapaxes(raw, -1, -2)))  # ascending
+        evals = np.clip(evals, 0.0, None)
+        if n_keep is not None and n_keep < D:
+            evals[..., : D - n_keep] = 0.0
+        return cls(means, evals, evecs, diff)
 
     def covariances(self, reg: float) -> np.ndarray:
         """Eq 3.1, ``V D Vᵀ + λ I`` with λ = ``reg`` [m²]: (F, T, D, D)."""
         return self.kept + reg * np.eye(self.kept.shape[-1])
+
+    def precisions(self, reg: float) -> np.ndarray:
+        """The inverses of :meth:`covariances`, ``V (D + λ I)⁻¹ Vᵀ`` (symmetrised), (F, T, D, D) in [1/m²]."""
+        P = (self.evecs / (self.evals + reg)[..., None, :]) @ np.swapaxes(self.evecs, -1, -2)
+        return 0.5 * (P + np.swapaxes(P, -1, -2))
+
+    def log_density(self, reg: float) -> np.ndarray:
+        """``log N(x_{f,n,t} | μ_{f,t}, Σ_{f,t})`` of the local points the moments are of, under :meth:`covariances`
+        at λ = ``reg`` (eq 3.2's log-density in the eigenbasis: ``Σ_d (v_dᵀ (x - μ))² / (e_d + λ)`` plus the
+        log-determinant ``Σ_d log(e_d + λ)``), (F, N, T)."""
+        if self._squares is None:  # the points' deviations in the eigenbasis, squared (computed once)
+            proj = np.einsum("ftde,fntd->fnte", self.evecs, self._deviations)
+            self._squares = proj * proj
+        ev = self.evals + reg  # (F, T, D)
+        maha = np.einsum("fntd,ftd->fnt", self._squares, 1.0 / ev)
+        D = ev.shape[-1]
+        return -0.5 * (maha + np.sum(np.log(ev), axis=-1)[:, None] + D * np.log(2.0 * np.pi))
 
 
 def step_logpdf(local: np.ndarray, means: np.ndarray, covs: np.ndarray) -> np.ndarray:
@@ -187,13 +215,21 @@ class TaskDrivenModel(Params):
             )
         return self.fit_local(local_points(self.frame_names, X, frames))
 
-    def fit_local(self, local: np.ndarray, moments: LocalMoments | None = None) -> TaskDrivenModel:
+    def fit_local(self, local: np.ndarray, moments: LocalMoments | None = None, *, weights: bool = True
+                  ) -> TaskDrivenModel:
         """Learn the model from the demonstrations already seen from every frame (what :meth:`fit` does next).
+
+        The precisions and the eq 3.2 log-density come from the eigen-decomposition of eq 3.1
+        (:class:`LocalMoments`): the inverse of ``V (D + λ I) Vᵀ`` is ``V (D + λ I)⁻¹ Vᵀ`` (the numbers of
+        ``numpy.linalg.inv`` and of a Cholesky factor (:func:`step_logpdf`) to rounding).
 
         Args:
             local: (F, N, T, D) the N demonstrations in each of the model's F frames (:func:`local_points`).
             moments: their :class:`LocalMoments`, when the caller has them (a leave-one-out search that fits
                 one fold at several λ); computed here otherwise.
+            weights: compute the eq 3.2 weights (``log_weights_``, ``weights_``, ``step_weights_``,
+                ``weighted_means_``); False: the per-step Gaussians alone (a model that is only retrieved
+                from, a leave-one-out fold's robot model), those attributes then absent.
         Returns:
             self.
         """
@@ -203,32 +239,30 @@ class TaskDrivenModel(Params):
             raise ShapeError(f"TaskDrivenModel.fit_local: {F} frames of local points, the model has "
                              f"{len(self.frame_names)}")
         m = LocalMoments.of(local, self.n_keep) if moments is None else moments
-        covs = m.covariances(float(self.reg))
-        precisions = np.linalg.inv(covs)
-        precisions = 0.5 * (precisions + np.swapaxes(precisions, -1, -2))
         reg_w = float(self.reg) if self.reg_weights is None else float(self.reg_weights)
-        w_covs = covs if reg_w == float(self.reg) else m.covariances(reg_w)
-        # eq 3.2 in log space: log N(x_{n,t} | μ_t, Σ_t), normalised over the N·T points.
-        logp = step_logpdf(local, m.means, w_covs)  # (F, N, T)
-        flat = logp.reshape(F, -1)
-        lmax = flat.max(axis=1, keepdims=True)
-        lse = lmax + np.log(np.exp(flat - lmax).sum(axis=1, keepdims=True))
-        log_w = (flat - lse).reshape(logp.shape)
-        weights = np.exp(log_w)
-        step_w = weights.sum(axis=1)  # (F, T)
-        wmeans = np.einsum("fnt,fntd->ftd", weights, local) / np.maximum(step_w, np.finfo(float).tiny)[..., None]
+        for name in ("log_weights_", "weights_", "step_weights_", "weighted_means_"):
+            self.__dict__.pop(name, None)
+        if weights:
+            # eq 3.2 in log space: log N(x_{n,t} | μ_t, Σ_t), normalised over the N·T points.
+            flat = m.log_density(reg_w).reshape(F, -1)  # (F, N·T)
+            lmax = flat.max(axis=1, keepdims=True)
+            lse = lmax + np.log(np.exp(flat - lmax).sum(axis=1, keepdims=True))
+            log_w = (flat - lse).reshape(F, N, T)
+            w = np.exp(log_w)
+            step_w = w.sum(axis=1)  # (F, T)
+            self.log_weights_ = log_w
+            self.weights_ = w
+            self.step_weights_ = step_w
+            self.weighted_means_ = np.einsum("fnt,fntd->ftd", w, local) / np.maximum(step_w, np.finfo(float).tiny
+                                                                                     )[..., None]
         self.frame_names_ = self.frame_names
         self.n_demos_ = N
         self.steps_ = T
         self.dim_ = D
         self.local_ = local
         self.means_ = m.means
-        self.covs_ = covs
-        self.precisions_ = precisions
-        self.log_weights_ = log_w
-        self.weights_ = weights
-        self.step_weights_ = step_w
-        self.weighted_means_ = wmeans
+        self.covs_ = m.covariances(float(self.reg))
+        self.precisions_ = m.precisions(float(self.reg))
         self.reg_weights_ = reg_w
         return self
 
@@ -274,4 +308,4 @@ class TaskDrivenModel(Params):
         return np.stack(mus), np.stack(covs)
 
 
-__all__ = ["THESIS_REG", "TaskDrivenModel", "local_points"]
+__all__ = ["THESIS_REG", "LocalMoments", "TaskDrivenModel", "local_points", "step_logpdf"]

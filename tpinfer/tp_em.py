@@ -84,6 +84,7 @@ from typing import NamedTuple
 import numpy as np
 from dtaidistance import dtw_ndim
 
+from tpinfer import kernels
 from tpinfer.demonstration import resample
 from tpinfer.errors import ParameterError
 from tpinfer.frames import Frame
@@ -142,9 +143,12 @@ def dtw_align(observed: np.ndarray, reference: np.ndarray, window: int) -> tuple
     """
     pairs = dtw_ndim.warping_path(np.ascontiguousarray(observed), np.ascontiguousarray(reference),
                                   use_c=True, window=int(window))
+    T, D = reference.shape
+    if kernels.compiled is not None:  # the same means, compiled (tpinfer.kernels)
+        aligned = np.empty((T, D))
+        return aligned, kernels.compiled.align(pairs, np.ascontiguousarray(observed), D, T, aligned)
     path = np.fromiter(itertools.chain.from_iterable(pairs), dtype=np.intp, count=2 * len(pairs))
     i, j = path[0::2], path[1::2]
-    T = reference.shape[0]
     # the path runs through every j = 0 .. T-1 in order: its pairs of one j are one contiguous run
     starts = np.flatnonzero(np.diff(j, prepend=-1))
     count = np.diff(starts, append=j.shape[0])

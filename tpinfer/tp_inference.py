@@ -6,6 +6,7 @@ by a product of Gaussians (§3.4).
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -17,7 +18,6 @@ from tpinfer.demonstration import (
     Prediction,
     as_demo_list,
     check_demonstrations,
-    gripper_schedule,
     resample,
 )
 from tpinfer.errors import (
@@ -33,7 +33,7 @@ from tpinfer.errors import (
 )
 from tpinfer.frame_relations import frame_relations
 from tpinfer.frames import Frame
-from tpinfer.held_yaw import check_held_yaw, hold, mean_offsets
+from tpinfer.held_yaw import check_held_yaw, circular_mean, hold, mean_offsets, relative_yaws
 from tpinfer.params import Params
 from tpinfer.phase import estimate_phase_with, partial_observation, prefix_steps
 from tpinfer.procrustes import ProcrustesResult, frame_quality, planar_axis_index, similarity_fit
@@ -49,7 +49,7 @@ from tpinfer.reg_rule import (
 )
 from tpinfer.retrieval import retrieve_arrays
 from tpinfer.task_driven import THESIS_REG, LocalMoments, TaskDrivenModel, local_points
-from tpinfer.tp_partial import PartialTrace, Prior, infer_partial_frames, mean_frame
+from tpinfer.tp_partial import PartialTrace, Prior, infer_partial_frames, mean_frame_of
 
 #: The value of ``reg`` / ``reg_weights`` / ``reg_product`` (λ) and of ``scaling`` / ``reflection``
 #: that chooses the setting from the training set.
@@ -191,6 +191,49 @@ def _similarity_issue(frame: Frame, *, scaling: bool, reflection: bool) -> str |
         kind = "a scaled orthogonal matrix" if scaling else "orthogonal"
         return f"A is not {kind} (det {det:.4g}); re-orthonormalise the recorded frame"
     return None
+
+
+@dataclass(frozen=True)
+class _Stacks:
+    """What a fit learns of each training demonstration apart from the models, stacked once, so that a fit on any
+    subset of them (a leave-one-out fold, :meth:`TPInference._frame_scores`) only indexes arrays
+    (:meth:`TPInference._fit_static_of`: the numbers of a fit on that subset, bit for bit).
+
+    Attributes:
+        gripper: (N, T) the gripper commands; human: (N, T, D) the human movements; durations: N durations [s]
+            (None where unknown).
+        A, b: ``{frame: (N, D, D), (N, D)}`` of every human-model frame; rotation: ``{frame: (N,) bool}``;
+            yaw: ``{frame: (N,) angle about the planar axis [rad]}`` (with a planar axis).
+        issues: ``{frame: [why the configured Procrustes cannot infer it, or None, per demonstration]}``.
+        held: ``{frame: (reference, (N,) yaw relative to it [rad])}`` of ``held_yaw``.
+    """
+
+    gripper: np.ndarray
+    human: np.ndarray
+    durations: tuple
+    A: dict
+    b: dict
+    rotation: dict
+    yaw: dict
+    issues: dict
+    held: dict
+
+    @classmethod
+    def of(cls, model: TPInference, demos: Sequence[Demonstration], scaling: bool, reflection: bool,
+           held: Mapping[str, str]) -> _Stacks:
+        names = tuple(dict.fromkeys(model.human_frames))
+        axis = model.axis_
+        A = {n: np.array([d.frames[n].A for d in demos]) for n in names}
+        yaw = {}
+        if axis is not None:
+            i, j = [k for k in range(3) if k != axis]
+            yaw = {n: np.array([math.atan2(a[j, i], a[i, i]) for a in A[n]]) for n in names}
+        return cls(np.array([d.gripper for d in demos]), np.array([d.human for d in demos]),
+                   tuple(d.duration for d in demos), A, {n: np.array([d.frames[n].b for d in demos]) for n in names},
+                   {n: np.array([d.frames[n].is_rotation() for d in demos]) for n in names}, yaw,
+                   {n: [_similarity_issue(d.frames[n], scaling=scaling, reflection=reflection) for d in demos]
+                    for n in names},
+                   relative_yaws([d.frames for d in demos], held, axis) if held else {})
 
 
 class TPInference(Params):
@@ -525,26 +568,41 @@ class TPInference(Params):
     def _fit_static(self, demos: list[Demonstration], scaling: bool, reflection: bool) -> None:
         """What a fit learns that does not depend on λ: the gripper schedule, the partial-observation reference
         and priors, the mean duration, the Procrustes settings and the frames they cannot infer."""
-        self.gripper_ = gripper_schedule(demos, threshold=float(self.gripper_threshold))
-        self.steps_, self.dim_ = demos[0].steps, demos[0].dim
+        self._fit_static_of(_Stacks.of(self, demos, scaling, reflection, {}), np.arange(len(demos)), scaling,
+                            reflection)
+
+    def _fit_static_of(self, st: _Stacks, rest: np.ndarray, scaling: bool, reflection: bool) -> None:
+        """:meth:`_fit_static` on the training demonstrations ``rest`` (indices) of the stacks ``st``; with held
+        yaws in the stacks, their offsets too (``held_yaw_``)."""
+        self.gripper_ = (st.gripper[rest].mean(axis=0) >= float(self.gripper_threshold)).astype(np.float64)
+        self.steps_, self.dim_ = st.human.shape[1], st.human.shape[2]
         # partial observation: the phase reference and the start of the frame inference
-        self.human_mean_ = np.mean([d.human for d in demos], axis=0)
+        self.human_mean_ = st.human[rest].mean(axis=0)
         names = tuple(dict.fromkeys(self.human_frames))
-        self.mean_frames_ = {n: mean_frame([d.frames[n] for d in demos], self.axis_) for n in names}
-        self.frame_priors_ = {n: Prior.from_frames([d.frames[n] for d in demos], self.axis_) for n in names}
-        durs = [d.duration for d in demos]
+        self.mean_frames_ = {n: mean_frame_of(st.A[n][rest], st.b[n][rest], bool(np.all(st.rotation[n][rest])),
+                                              self.axis_) for n in names}
+        self.frame_priors_ = {n: Prior.from_arrays(st.b[n][rest], st.yaw[n][rest] if self.axis_ is not None else None)
+                              for n in names}
+        durs = [st.durations[i] for i in rest]
         self.human_duration_ = None if any(v is None for v in durs) else float(np.mean(durs))
         self.scaling_, self.reflection_ = bool(scaling), bool(reflection)
-        self.frame_issues_ = self._frame_issue_map(demos, self.scaling_, self.reflection_)
+        self.frame_issues_ = {}
+        for name in names:
+            why = [(k, st.issues[name][i]) for k, i in enumerate(rest) if st.issues[name][i] is not None]
+            if why:
+                self.frame_issues_[name] = f"demonstration {why[0][0]}, frame {name!r}: {why[0][1]}"
+        if st.held:
+            self.held_yaw_ = {n: (ref, circular_mean(rel[rest])) for n, (ref, rel) in st.held.items()}
 
     def _fit_models(self, human_local: np.ndarray, robot_local: np.ndarray, reg_w: float, reg_p: float,
-                    moments: tuple[LocalMoments, LocalMoments] | None = None) -> None:
+                    moments: tuple[LocalMoments, LocalMoments] | None = None, robot_weights: bool = True) -> None:
         """The human and robot task-driven models (§3.2) from the demonstrations' local points (F, N, T, D) at
-        λ ``reg_w`` (eq 3.2 weights) and ``reg_p`` (the product), from their moments when given."""
+        λ ``reg_w`` (eq 3.2 weights) and ``reg_p`` (the product), from their moments when given; without
+        ``robot_weights`` the robot model's eq 3.2 weights are left out (a fold's model, only retrieved from)."""
         human = TaskDrivenModel(self.human_frames, reg=reg_p, n_keep=self.n_keep, reg_weights=reg_w)
         human.fit_local(human_local, None if moments is None else moments[0])
         robot = TaskDrivenModel(self.robot_frames, reg=reg_p, n_keep=self.n_keep, reg_weights=reg_w)
-        robot.fit_local(robot_local, None if moments is None else moments[1])
+        robot.fit_local(robot_local, None if moments is None else moments[1], weights=robot_weights)
         self.human_model_, self.robot_model_ = human, robot
         self.reg_weights_, self.reg_product_ = float(reg_w), float(reg_p)
         self.reg_ = self.reg_weights_ if self.reg_weights_ == self.reg_product_ else None
@@ -561,37 +619,42 @@ class TPInference(Params):
         return SimilarityChoice(cands[i][0], cands[i][1], cands, scores, mean, se)
 
     def _frame_scores(self, demos: list[Demonstration], scaling: bool, reflection: bool, cands: Sequence[str],
-                      regs: Sequence[tuple[float, float]]) -> np.ndarray:
+                      regs: Sequence[tuple[float, float]], local: tuple[np.ndarray, np.ndarray] | None = None
+                      ) -> np.ndarray:
         """(C, G, K) leave-one-out frame scores of estimators ``cands`` x ``(λ_weights, λ_product)`` ``regs`` on
         the K folds of :meth:`loo_fold_indices`.
 
-        Each fold is fitted once for all its λ and estimators: the held-out demonstration's local points and
-        their moments (:class:`tpinfer.task_driven.LocalMoments`) are computed once, the models of each λ built
-        from them, and every estimator predicts from the same fold model.
+        Each fold is fitted once for all its λ and estimators: the training demonstrations' local points
+        (``local``: the human and robot models', computed here when not given) and what a fit learns of each
+        demonstration (:class:`_Stacks`) are computed once, a fold's moments
+        (:class:`tpinfer.task_driven.LocalMoments`) once, the models of each λ built from them, and every
+        estimator predicts from the same fold model and the same alignment (:meth:`_held_out_scores`).
         """
         frames = [d.frames for d in demos]
-        human_local = local_points(tuple(self.human_frames), np.stack([d.human for d in demos]), frames)
-        robot_local = local_points(tuple(self.robot_frames), np.stack([d.robot for d in demos]), frames)
+        if local is None:
+            local = (local_points(tuple(self.human_frames), np.stack([d.human for d in demos]), frames),
+                     local_points(tuple(self.robot_frames), np.stack([d.robot for d in demos]), frames))
+        human_local, robot_local = local
         folds = self.loo_fold_indices(len(demos))
         scores = np.full((len(cands), len(regs), len(folds)), np.inf)
+        stacks = _Stacks.of(self, demos, scaling, reflection, check_held_yaw(self.held_yaw, self.human_frames,
+                                                                             self.axis_))
         for j, k in enumerate(folds):
-            rest = [i for i in range(len(demos)) if i != k]
+            rest = np.flatnonzero(np.arange(len(demos)) != k)
             base = copy.copy(self)
+            base.held_yaw_ = {}
             try:
-                base._fit_static([demos[i] for i in rest], scaling, reflection)
-                moments = (LocalMoments.of(human_local[:, rest], self.n_keep),
-                           LocalMoments.of(robot_local[:, rest], self.n_keep))
+                base._fit_static_of(stacks, rest, scaling, reflection)
+                fold_local = human_local[:, rest], robot_local[:, rest]
+                moments = (LocalMoments.of(fold_local[0], self.n_keep), LocalMoments.of(fold_local[1], self.n_keep))
             except TPInferError:
                 continue
-            spec = check_held_yaw(self.held_yaw, self.human_frames, self.axis_)
-            base.held_yaw_ = mean_offsets([frames[i] for i in rest], spec, self.axis_) if spec else {}
             for g, (w, p) in enumerate(regs):
                 try:
-                    base._fit_models(human_local[:, rest], robot_local[:, rest], w, p, moments)
+                    base._fit_models(*fold_local, w, p, moments, robot_weights=False)
                 except TPInferError:
                     continue
-                for i, ff in enumerate(cands):
-                    scores[i, g, j] = base._held_out_score(demos[k], ff)
+                scores[:, g, j] = base._held_out_scores(demos[k], cands)
         return scores
 
     def loo_fold_indices(self, n: int) -> np.ndarray:
@@ -601,20 +664,29 @@ class TPInference(Params):
             return np.arange(n)
         return np.unique(np.round(np.linspace(0, n - 1, int(self.loo_folds))).astype(int))
 
-    def _held_out_score(self, held: Demonstration, frame_fit: str) -> float:
-        """RMSE of the robot retrieval under frames inferred by ``frame_fit`` from ``held``'s human movement
-        against the retrieval under its true frames (the fold's error of the frame inference alone); inf if
-        the inference fails."""
-        self.frame_fit_ = frame_fit
+    def _held_out_scores(self, held: Demonstration, cands: Sequence[str]) -> np.ndarray:
+        """(C,) RMSE of the robot retrieval under frames inferred by each estimator of ``cands`` from ``held``'s human
+        movement against the retrieval under its true frames (the fold's error of the frame inference alone); inf
+        where the inference fails. The estimators share the alignment (:meth:`match_targets`) and the reference."""
+        out = np.full(len(cands), np.inf)
         given = {n: fr for n, fr in held.frames.items()
                  if n in self.robot_frames or n in self.human_frames
                  if n in self.loo_known or n not in self.human_frames}
         try:
-            pred = self.predict(held.human, given)
             ref = retrieve(self.robot_model_, {n: held.frames[n] for n in self.robot_model_.frame_names_})[0]
+            h, known = self._check_human(held.human), self._check_known(given)
+            targets, info = self.match_targets(h, known)
         except TPInferError:
-            return float("inf")
-        return float(np.sqrt(np.mean(np.sum((pred.robot - ref) ** 2, axis=1))))
+            return out
+        for i, ff in enumerate(cands):
+            self.frame_fit_ = ff
+            try:
+                frames = self._infer_from(targets, dict(info), known)[0]
+                robot = self._retrieve_robot(self._robot_frames(frames, known), [])[0]
+            except TPInferError:
+                continue
+            out[i] = float(np.sqrt(np.mean(np.sum((robot - ref) ** 2, axis=1))))
+        return out
 
     @staticmethod
     def _pick_frame_fit(cands: Sequence[str], scores: np.ndarray) -> tuple[int, np.ndarray, FrameFitChoice]:
@@ -736,7 +808,12 @@ class TPInference(Params):
     def _infer(self, h: np.ndarray, known: dict[str, Frame], partial: PartialObservation | None = None
                ) -> tuple[dict[str, Frame], dict[str, float], dict[str, dict], dict]:
         """(frames, residuals, frame quality, extra info) of ``h``."""
-        targets, info = self.match_targets(h, known, partial)
+        return self._infer_from(*self.match_targets(h, known, partial), known, partial)
+
+    def _infer_from(self, targets: np.ndarray, info: dict, known: dict[str, Frame],
+                    partial: PartialObservation | None = None
+                    ) -> tuple[dict[str, Frame], dict[str, float], dict[str, dict], dict]:
+        """:meth:`_infer` from the points :meth:`match_targets` gave and its ``info`` (extended in place)."""
         if partial is not None or self.frame_fit_ == "likelihood":
             out = self._infer_partial(targets, known, info, "partial" if partial is not None else "likelihood")
         else:
@@ -866,16 +943,7 @@ class TPInference(Params):
             partial = self._observe_partial(human, phase, sample_dt)
             h = resample(partial.points, prefix_steps(partial.phase, self.steps_))
         frames, residuals, quality, extra = self._infer(h, known, partial)
-        for name in self.robot_model_.frame_names_:
-            if name in frames:
-                continue
-            if name not in known:
-                raise UnknownFrameError(
-                    f"TPInference: the robot model's frame {name!r} is not in the human model "
-                    f"{list(self.human_model_.frame_names_)} and so cannot be inferred; pass it in "
-                    f"known_frames={{{name!r}: Frame(A, b)}}"
-                )
-            frames[name] = known[name]
+        frames = self._robot_frames(frames, known)
         relations = [rel.departure(frames) for rel in getattr(self, "frame_relations_", ())]
         for rel in relations:  # an inferred frame's departure may be the inference's error, not the setup's
             rel["inferred"] = any(n in residuals for n in rel["frames"])
@@ -890,6 +958,20 @@ class TPInference(Params):
                         human=retrieve(self.human_model_, frames)[0])
         return Prediction(robot=mean, robot_cov=cov, frames=frames, gripper=self.gripper_.copy(), info=info,
                           frame_quality=quality)
+
+    def _robot_frames(self, frames: dict[str, Frame], known: dict[str, Frame]) -> dict[str, Frame]:
+        """``frames`` (the human model's, changed in place) with the robot model's other frames from ``known``."""
+        for name in self.robot_model_.frame_names_:
+            if name in frames:
+                continue
+            if name not in known:
+                raise UnknownFrameError(
+                    f"TPInference: the robot model's frame {name!r} is not in the human model "
+                    f"{list(self.human_model_.frame_names_)} and so cannot be inferred; pass it in "
+                    f"known_frames={{{name!r}: Frame(A, b)}}"
+                )
+            frames[name] = known[name]
+        return frames
 
     def _retrieve_robot(self, frames: dict[str, Frame], relations: list[dict]
                         ) -> tuple[np.ndarray, np.ndarray, list[tuple[str, str]]]:

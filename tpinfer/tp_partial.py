@@ -69,11 +69,14 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
+from tpinfer import kernels
 from tpinfer.frames import Frame
-from tpinfer.procrustes import ProcrustesResult
+from tpinfer.procrustes import ProcrustesResult, plane_singular_values
+from tpinfer.retrieval import world_terms
 from tpinfer.small_linalg import inv_sym_cf, matmul_cf, matvec, matvec_cf
 
 
@@ -123,12 +126,19 @@ class Prior:
         with a planar ``axis``, of their angle about it (circular mean, wrapped variance floored at
         :data:`PRIOR_FLOOR_RAD`)."""
         b = np.array([fr.b for fr in frames])
+        if axis is None:
+            return cls.from_arrays(b)
+        i, j = [k for k in range(3) if k != axis]
+        return cls.from_arrays(b, np.array([math.atan2(fr.A[j, i], fr.A[i, i]) for fr in frames]))
+
+    @classmethod
+    def from_arrays(cls, b: np.ndarray, yaws: np.ndarray | None = None) -> Prior:
+        """:meth:`from_frames` from the frames' origins ``b`` (N, D) and, with a planar axis, their angles about it
+        ``yaws`` (N,) [rad] (None: no yaw prior)."""
         cov = np.cov(b.T, bias=True) if len(b) > 1 else np.zeros((b.shape[1], b.shape[1]))
         precision = np.linalg.inv(np.atleast_2d(cov) + PRIOR_FLOOR_M ** 2 * np.eye(b.shape[1]))
-        if axis is None:
+        if yaws is None:
             return cls(b.mean(axis=0), precision)
-        i, j = [k for k in range(3) if k != axis]
-        yaws = np.array([math.atan2(fr.A[j, i], fr.A[i, i]) for fr in frames])
         mu = math.atan2(float(np.mean(np.sin(yaws))), float(np.mean(np.cos(yaws))))
         dev = _wrap(yaws - mu)
         return cls(b.mean(axis=0), precision, mu, float(np.mean(dev ** 2)) + PRIOR_FLOOR_RAD ** 2)
@@ -153,10 +163,9 @@ PRIOR_FLOOR_RAD = math.radians(2.0)
 
 
 def _world(A: np.ndarray, b: np.ndarray, mean: np.ndarray, prec: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """World precision ``A⁻ᵀ P A⁻¹`` (m, D, D) and information ``P_w (A m + b)`` (m, D) of one frame (eq 3.3-3.4)."""
-    a_inv = np.linalg.inv(A)
-    P = a_inv.T @ prec @ a_inv
-    return P, np.einsum("tij,tj->ti", P, mean @ A.T + b)
+    """World precision ``A⁻ᵀ P A⁻¹`` (m, D, D) and information ``P_w (A m + b)`` (m, D) of one frame (eq 3.3-3.4;
+    :func:`tpinfer.retrieval.world_terms`, compiled when the kernels are)."""
+    return world_terms(mean[None], prec[None], [(A, b)])
 
 
 def _moved(new: Frame, old: Frame, tol_m: float, tol_rad: float) -> bool:
@@ -301,6 +310,34 @@ def _step_sum(X: np.ndarray) -> np.ndarray:
     return X.cumsum(axis=-1)[..., -1]
 
 
+def _yaw_terms(thetas: np.ndarray, data: _YawData, weight: float = 1.0
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The sums over the steps of :func:`_yaw_costs` per yaw: ``W = Σ P_f P_t⁻¹ P_f`` (K, 3, 3), ``v = Σ P_f P_t⁻¹ g``
+    (K, 3) and ``Σ gᵀ P_t⁻¹ g`` (K,), each times ``weight``, and ``tr Σ P_f`` (K,) (unweighted)."""
+    P_f, Rm = _turned(data, thetas)
+    P_t = P_f + data.P_o[:, :, None]
+    g = matvec_cf(P_t, data.y[:, None]) - data.h_o[:, None] - matvec_cf(P_f, Rm)
+    S = inv_sym_cf(P_t)
+    FS = matmul_cf(P_f, S)  # P_f P_t⁻¹
+    W = weight * _step_sum(matmul_cf(FS, P_f)).transpose(2, 0, 1)  # (K, 3, 3)
+    v = weight * _step_sum(matvec_cf(FS, g)).T
+    gsg = weight * np.ascontiguousarray((g * matvec_cf(S, g)).transpose(1, 2, 0)).sum(axis=(1, 2))
+    return W, v, gsg, _step_sum(P_f[0, 0] + P_f[1, 1] + P_f[2, 2])
+
+
+def _costs_of(W: np.ndarray, v: np.ndarray, gsg: np.ndarray, thetas: np.ndarray, prior: Prior | None
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(costs (K,), origins (K, D), the data part of the costs (K,)) from the sums of :func:`_yaw_terms`."""
+    if prior is None:
+        b = np.linalg.solve(W, v[..., None])[..., 0]
+        cost = gsg - (b * v).sum(axis=1)
+        return cost, b, cost
+    b = np.linalg.solve(W + prior.precision, (v + prior.precision @ prior.mean)[..., None])[..., 0]
+    d = b - prior.mean
+    data = gsg - 2.0 * (b * v).sum(axis=1) + (b * matvec(W, b)).sum(axis=1)
+    return data + (d * (d @ prior.precision)).sum(axis=1) + prior.yaw_cost(thetas), b, data
+
+
 def _yaw_costs(thetas: np.ndarray, data: _YawData, prior: Prior | None = None, weight: float = 1.0
                ) -> tuple[np.ndarray, np.ndarray]:
     """Mahalanobis cost ``min_b Σ_t (y_t - μ_t)ᵀ P_t (y_t - μ_t)`` and the minimising origin, per yaw.
@@ -310,23 +347,11 @@ def _yaw_costs(thetas: np.ndarray, data: _YawData, prior: Prior | None = None, w
     ``b = (Σ W)⁻¹ Σ P_f P_t⁻¹ g`` with ``W = P_f P_t⁻¹ P_f``. With a ``prior`` on the origin
     (:class:`Prior`) its term ``(b - μ_b)ᵀ Λ (b - μ_b)`` is added and ``b = (Σ W + Λ)⁻¹ (Σ P_f P_t⁻¹ g + Λ μ_b)``;
     ``weight`` scales the data terms (a level that reads every k-th step weighs them k times).
-    Vectorised over the K angles and the steps of ``data``. Returns costs (K,) and origins (K, D).
+    Vectorised over the K angles and the steps of ``data`` (:func:`_yaw_terms`). Returns costs (K,) and
+    origins (K, D).
     """
-    P_f, Rm = _turned(data, thetas)
-    P_t = P_f + data.P_o[:, :, None]
-    g = matvec_cf(P_t, data.y[:, None]) - data.h_o[:, None] - matvec_cf(P_f, Rm)
-    S = inv_sym_cf(P_t)
-    FS = matmul_cf(P_f, S)  # P_f P_t⁻¹
-    W = weight * _step_sum(matmul_cf(FS, P_f)).transpose(2, 0, 1)  # (K, 3, 3)
-    v = weight * _step_sum(matvec_cf(FS, g)).T
-    gsg = weight * np.ascontiguousarray((g * matvec_cf(S, g)).transpose(1, 2, 0)).sum(axis=(1, 2))
-    if prior is None:
-        b = np.linalg.solve(W, v[..., None])[..., 0]
-        return gsg - (b * v).sum(axis=1), b
-    b = np.linalg.solve(W + prior.precision, (v + prior.precision @ prior.mean)[..., None])[..., 0]
-    d = b - prior.mean
-    cost = gsg - 2.0 * (b * v).sum(axis=1) + (b * matvec(W, b)).sum(axis=1) + (d * (d @ prior.precision)).sum(axis=1)
-    return cost + prior.yaw_cost(thetas), b
+    W, v, gsg, _ = _yaw_terms(thetas, data, weight)
+    return _costs_of(W, v, gsg, thetas, prior)[:2]
 
 
 def _parabola_vertex(thetas: np.ndarray, costs: np.ndarray, k: int) -> float:
@@ -338,13 +363,53 @@ def _parabola_vertex(thetas: np.ndarray, costs: np.ndarray, k: int) -> float:
     return float(thetas[k] + 0.5 * h * (c0 - c2) / curv) if curv > 0 else float(thetas[k])
 
 
+class YawSearch(NamedTuple):
+    """The outcome of the planar yaw search of one frame (:func:`_yaw_search`).
+
+    Attributes:
+        theta: the yaw [rad]; origin: (3,) its best origin [m]; cost: the search's objective there
+        (data and prior terms); data_cost: its data terms alone; W: (3, 3) ``Σ_t P_f P_t⁻¹ P_f`` at
+        ``theta``; trace_f: ``tr Σ_t P_f`` (the frame's own world precision over the observed steps).
+    """
+
+    theta: float
+    origin: np.ndarray
+    cost: float
+    data_cost: float
+    W: np.ndarray
+    trace_f: float
+
+
+#: :data:`YAW_LEVELS` with :data:`LEVEL_STEPS`, as the compiled search reads them.
+_LEVELS = tuple((n, half, steps) for (n, half), steps in zip(YAW_LEVELS, LEVEL_STEPS, strict=True))
+
+
 def _yaw_search(y: np.ndarray, mean: np.ndarray, prec: np.ndarray, P_o: np.ndarray, h_o: np.ndarray,
-                axis: int, theta0: float, prior: Prior | None = None) -> tuple[float, np.ndarray, float]:
+                axis: int, theta0: float, prior: Prior | None = None) -> YawSearch:
     """The global minimum over yaw of :func:`_yaw_costs` by nested grids (:data:`YAW_LEVELS`).
 
     Each level reads every ``stride``-th observed step (at most :data:`LEVEL_STEPS` of them) and
     is centred on the previous level's parabola vertex; the result is evaluated on every step.
+    Compiled when the kernels are (:mod:`tpinfer.kernels`; :func:`_yaw_search_python` the reference).
     """
+    if kernels.compiled is None:
+        return _yaw_search_python(y, mean, prec, P_o, h_o, axis, theta0, prior)
+    theta, b, cost, data, W, tr = kernels.compiled.yaw_search(
+        np.ascontiguousarray(y), np.ascontiguousarray(mean), np.ascontiguousarray(prec), np.ascontiguousarray(P_o),
+        np.ascontiguousarray(h_o), int(axis), _prior_args(prior), float(theta0), _LEVELS)
+    return YawSearch(theta, np.array(b), cost, data, np.array(W).reshape(3, 3), tr)
+
+
+def _prior_args(prior: Prior | None) -> tuple | None:
+    """A :class:`Prior` as the compiled kernels read it (precision and mean as floats, the yaw's mean and variance)."""
+    if prior is None:
+        return None
+    return prior.precision.ravel().tolist(), prior.mean.tolist(), prior.yaw_mean, prior.yaw_var
+
+
+def _yaw_search_python(y: np.ndarray, mean: np.ndarray, prec: np.ndarray, P_o: np.ndarray, h_o: np.ndarray,
+                       axis: int, theta0: float, prior: Prior | None = None) -> YawSearch:
+    """:func:`_yaw_search` in numpy (the reference of the compiled kernel)."""
     best = theta0
     m = y.shape[0]
     data = _YawData.of(y, mean, prec, P_o, h_o, axis)
@@ -354,31 +419,36 @@ def _yaw_search(y: np.ndarray, mean: np.ndarray, prec: np.ndarray, P_o: np.ndarr
         costs, _ = _yaw_costs(thetas, data.every(stride), prior, m / len(range(0, m, stride)))
         k = int(np.argmin(costs))
         best = float(thetas[k]) if half >= math.pi else _parabola_vertex(thetas, costs, k)
-    cost, b = _yaw_costs(np.array([best]), data, prior)
-    return best, b[0], float(cost[0])
+    at = np.array([best])
+    W, v, gsg, tr = _yaw_terms(at, data)
+    cost, b, data_cost = _costs_of(W, v, gsg, at, prior)
+    return YawSearch(best, b[0], float(cost[0]), float(data_cost[0]), W[0], float(tr[0]))
 
 
 def _others(world: list, f: int) -> tuple[np.ndarray, np.ndarray]:
-    """The summed world precision and information of every frame but f."""
-    return (sum(P for g, (P, _) in enumerate(world) if g != f), sum(h for g, (_, h) in enumerate(world) if g != f))
+    """The summed world precision and information of every frame but f (zeros when there is none)."""
+    others = [w for g, w in enumerate(world) if g != f]
+    if not others:
+        return np.zeros_like(world[f][0]), np.zeros_like(world[f][1])
+    return sum(P for P, _ in others), sum(h for _, h in others)
 
 
 def _planar_update(y: np.ndarray, mean: np.ndarray, prec: np.ndarray, world: list, f: int, axis: int,
-                   current: Frame, prior: Prior | None = None) -> tuple[ProcrustesResult, float]:
-    """Frame f's yaw and origin by the global search of :func:`_yaw_search`, the others held."""
+                   current: Frame, prior: Prior | None = None) -> tuple[ProcrustesResult, float, float]:
+    """Frame f's yaw and origin by the global search of :func:`_yaw_search`, the others held: its fit, the
+    weight share of the observed steps and the data cost at the result."""
     P_o, h_o = _others(world, f)
     i, j = [k for k in range(3) if k != axis]
-    theta0 = math.atan2(current.A[j, i], current.A[i, i])
-    theta, b, cost = _yaw_search(y, mean, prec, P_o, h_o, axis, theta0, prior)
+    found = _yaw_search(y, mean, prec, P_o, h_o, axis, math.atan2(current.A[j, i], current.A[i, i]), prior)
+    c, s = math.cos(found.theta), math.sin(found.theta)
     A = np.eye(3)
-    A[i, i] = A[j, j] = math.cos(theta)
-    A[j, i], A[i, j] = math.sin(theta), -math.sin(theta)
-    P_f = A @ prec @ A.T
-    W = P_f @ np.linalg.solve(P_o + P_f, P_f)
-    rot = W[:, [i, j]][:, :, [i, j]].sum(axis=0)
-    sv = np.sqrt(np.maximum(np.linalg.eigvalsh(rot)[::-1], 0.0))
-    share = float(np.trace(W.sum(axis=0)) / np.trace(P_f.sum(axis=0)))
-    return ProcrustesResult(A, b, 1.0, max(cost, 0.0) / y.shape[0], sv), share
+    A[i, i] = A[j, j] = c
+    A[j, i], A[i, j] = s, -s
+    W = found.W  # Σ_t P_f P_t⁻¹ P_f at the yaw found: the normal matrix; its in-plane block fixes the turn
+    sv = plane_singular_values(W[i, i], W[i, j], W[j, i], W[j, j])  # its eigenvalues (symmetric, PSD) ...
+    sv = np.sqrt(np.maximum(sv, 0.0))  # ... and their roots
+    share = float((W[0, 0] + W[1, 1] + W[2, 2]) / found.trace_f)
+    return ProcrustesResult(A, found.origin, 1.0, max(found.cost, 0.0) / y.shape[0], sv), share, found.data_cost
 
 
 def infer_partial_frames(names: Sequence[str], means: np.ndarray, precisions: np.ndarray, y: np.ndarray,
@@ -408,33 +478,51 @@ def infer_partial_frames(names: Sequence[str], means: np.ndarray, precisions: np
     idx = {n: i for i, n in enumerate(names)}
     mean, prec = means[:, :m], precisions[:, :m]
     world = [_world(cur[n].A, cur[n].b, mean[i], prec[i]) for i, n in enumerate(names)]
+    planar = axis is not None and not scaling and not reflection
     fits: dict[str, ProcrustesResult] = {}
     share: dict[str, float] = {}
-    it, converged = 0, False
+    it, converged, cost = 0, False, None  # cost: the data cost of the current frames, once known
     while it < max_iter and unknown:
         it += 1
         moved = False
         for name in unknown:
             f = idx[name]
-            P_t = sum(P for P, _ in world)
-            if axis is not None and not scaling and not reflection:
-                res, share[name] = _planar_update(y, mean[f], prec[f], world, f, axis, cur[name], prior.get(name))
+            if planar:
+                res, share[name], cost = _planar_update(y, mean[f], prec[f], world, f, axis, cur[name], prior.get(name))
+                trial = _world(res.A, res.b, mean[f], prec[f]) if len(unknown) > 1 else None  # the others' next P_o
             else:
-                k = np.linalg.solve(P_t, sum(h for g, (_, h) in enumerate(world) if g != f)[..., None])[..., 0]
-                res, share[name] = _update(y, mean[f], P_t, world[f][0], k, axis, scaling, reflection,
-                                           prior.get(name))
-                trial = _world(res.scale * res.A, res.b, mean[f], prec[f])
-                if not _descends(y, world, f, trial, cur[name], Frame(res.scale * res.A, res.b), prior.get(name), axis):
+                res, share[name], trial, cost = _local_step(y, mean[f], prec[f], world, f, cur[name],
+                                                            (scaling, reflection, axis), prior.get(name), cost)
+                if trial is None:
                     fits.setdefault(name, _held_fit(cur[name], res, y.shape[1]))
                     continue  # the re-linearised step would raise the cost: the frame stays where it is
             new = Frame(res.scale * res.A, res.b)
             moved = moved or _moved(new, cur[name], tol_m, tol_rad)
             cur[name], fits[name] = new, res
-            world[f] = _world(new.A, new.b, mean[f], prec[f])
-        if not moved or (len(unknown) == 1 and axis is not None and not scaling and not reflection):
+            if trial is not None:
+                world[f] = trial
+        if not moved or (len(unknown) == 1 and planar):
             converged = True  # one frame by the global yaw search: the others held, nothing left to move
             break
-    return cur, fits, PartialTrace(it, converged, share, _data_cost(y, world))
+    return cur, fits, PartialTrace(it, converged, share, _data_cost(y, world) if cost is None else cost)
+
+
+def _local_step(y: np.ndarray, mean: np.ndarray, prec: np.ndarray, world: list, f: int, current: Frame,
+                setting: tuple[bool, bool, int | None], prior: Prior | None, cost: float | None
+                ) -> tuple[ProcrustesResult, float, tuple | None, float]:
+    """One re-linearised step of frame f (:func:`_update`), taken only where it does not raise the objective
+    (:func:`_descends`): (its fit, the weight share, its world terms or None where it is not taken, the data
+    cost of the frames after it). ``cost``: the data cost of the current frames, or None (computed here)."""
+    scaling, reflection, axis = setting
+    P_t = sum(P for P, _ in world)
+    k = np.linalg.solve(P_t, sum(h for g, (_, h) in enumerate(world) if g != f)[..., None])[..., 0]
+    res, share = _update(y, mean, P_t, world[f][0], k, axis, scaling, reflection, prior)
+    trial = _world(res.scale * res.A, res.b, mean, prec)
+    before = _data_cost(y, world) if cost is None else cost
+    after = _data_cost(y, [trial if g == f else w for g, w in enumerate(world)])
+    if not _descends(before, after, current, Frame(res.scale * res.A, res.b), prior, axis):
+        return res, share, None, before
+    return res, share, trial, after
 
 
 def _data_cost(y: np.ndarray, world: list) -> float:
@@ -456,14 +544,11 @@ def _prior_cost(frame: Frame, prior: Prior | None, axis: int | None) -> float:
     return cost
 
 
-def _descends(y: np.ndarray, world: list, f: int, trial: tuple, old: Frame, new: Frame, prior: Prior | None,
-              axis: int | None) -> bool:
-    """Whether moving frame f from ``old`` to ``new`` (world terms ``trial``) does not raise the objective
-    (the data cost plus frame f's prior terms; the re-linearised step of :func:`_update` holds the
+def _descends(before: float, after: float, old: Frame, new: Frame, prior: Prior | None, axis: int | None) -> bool:
+    """Whether moving a frame from ``old`` to ``new`` (the data cost ``before`` and ``after``) does not raise the
+    objective (the data cost plus the frame's prior terms; the re-linearised step of :func:`_update` holds the
     precisions fixed, so it can overshoot where they turn with the frame)."""
-    before = _data_cost(y, world) + _prior_cost(old, prior, axis)
-    after = _data_cost(y, [trial if g == f else w for g, w in enumerate(world)]) + _prior_cost(new, prior, axis)
-    return after <= before
+    return after + _prior_cost(new, prior, axis) <= before + _prior_cost(old, prior, axis)
 
 
 def _held_fit(frame: Frame, step: ProcrustesResult, dim: int) -> ProcrustesResult:
@@ -484,10 +569,22 @@ def yaw_cost_curve(names: Sequence[str], means: np.ndarray, precisions: np.ndarr
     """
     m = y.shape[0]
     f = list(names).index(name)
-    world = [_world(frames[n].A, frames[n].b, means[i, :m], precisions[i, :m]) for i, n in enumerate(names)]
-    P_o, h_o = _others(world, f)
+    others = [i for i in range(len(names)) if i != f]
+    if others:
+        P_o, h_o = world_terms(means[others, :m], precisions[others, :m],
+                               [(frames[names[i]].A, frames[names[i]].b) for i in others])
+    else:
+        P_o, h_o = np.zeros((m, 3, 3)), np.zeros((m, 3))
+    thetas = np.asarray(thetas, dtype=np.float64)
+    if kernels.compiled is not None:
+        costs, origins = np.empty(thetas.shape[0]), np.empty((thetas.shape[0], 3))
+        kernels.compiled.yaw_costs(np.ascontiguousarray(y), np.ascontiguousarray(means[f, :m]),
+                                   np.ascontiguousarray(precisions[f, :m]), np.ascontiguousarray(P_o),
+                                   np.ascontiguousarray(h_o), int(axis), _prior_args(prior),
+                                   np.ascontiguousarray(thetas), costs, origins)
+        return costs, origins
     data = _YawData.of(y, means[f, :m], precisions[f, :m], P_o, h_o, axis)
-    return _yaw_costs(np.asarray(thetas, dtype=np.float64), data, prior)
+    return _yaw_costs(thetas, data, prior)
 
 
 def mean_frame(frames: Sequence[Frame], axis: int | None) -> Frame:
@@ -496,9 +593,16 @@ def mean_frame(frames: Sequence[Frame], axis: int | None) -> Frame:
     With a planar ``axis`` the rotation is the one about that axis at the circular mean angle
     (scaled or mirrored training frames: the mean matrix is kept as it is).
     """
-    A = np.mean([fr.A for fr in frames], axis=0)
-    b = np.mean([fr.b for fr in frames], axis=0)
-    if not all(fr.is_rotation() for fr in frames):
+    return mean_frame_of(np.array([fr.A for fr in frames]), np.array([fr.b for fr in frames]),
+                         all(fr.is_rotation() for fr in frames), axis)
+
+
+def mean_frame_of(A: np.ndarray, b: np.ndarray, rotations: bool, axis: int | None) -> Frame:
+    """:func:`mean_frame` from the frames' matrices ``A`` (N, D, D) and origins ``b`` (N, D); ``rotations``: every
+    ``A`` is a rotation."""
+    A = np.mean(A, axis=0)
+    b = np.mean(b, axis=0)
+    if not rotations:
         return Frame(A, b)
     if axis is not None:
         i, j = [k for k in range(3) if k != axis]
@@ -515,5 +619,5 @@ def mean_frame(frames: Sequence[Frame], axis: int | None) -> Frame:
     return Frame(R, b)
 
 
-__all__ = ["PRIOR_FLOOR_M", "PRIOR_FLOOR_RAD", "PartialTrace", "Prior", "infer_partial_frames", "mean_frame",
-           "yaw_cost_curve"]
+__all__ = ["PRIOR_FLOOR_M", "PRIOR_FLOOR_RAD", "PartialTrace", "Prior", "YawSearch", "infer_partial_frames",
+           "mean_frame", "mean_frame_of", "yaw_cost_curve"]
