@@ -84,3 +84,14 @@ def test_a_results_line_of_the_wrong_types_is_named_on_resume(tmp_path, capsys):
     assert main(["eval", "--tasks", "cuppile", "--methods", "oracle", "--positions", "1", "--demos", "1",
                  "--protocols", "test2", "--quiet", "--out", str(out)]) == 2
     _one_line(capsys, "line 1", "demo must be an integer")
+
+
+def test_data_and_setups_exclude_each_other_and_a_task_the_data_lacks_is_named(tmp_path, capsys):
+    path = tmp_path / "drink.npz"
+    dataset.save_demos(path, demonstrations("drink", 1, 0)[:2])
+    layouts = tmp_path / "mine.json"
+    layouts.write_text(json.dumps([LAYOUT]))
+    assert main(["eval", "--data", str(path), "--setups", str(layouts), "--quiet", "--out", str(tmp_path / "o")]) == 2
+    _one_line(capsys, "--data and --setups")
+    assert main(["eval", "--data", str(path), "--tasks", "cuppile", "--quiet", "--out", str(tmp_path / "o")]) == 2
+    _one_line(capsys, "no demonstration of cuppile", "drink")

@@ -270,7 +270,7 @@ def _end_group() -> None:
     sys.stdout.flush()
     if hasattr(os, "killpg"):
         os.killpg(os.getpgid(0), signal.SIGKILL)
-    os._exit(0)
+    _kill_self()
 
 
 def _kill_self() -> None:

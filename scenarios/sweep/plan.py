@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from scenarios import episode as protocol
+from scenarios.data.source import tasks_in
 from scenarios.episode import EpisodeSpec
 from scenarios.methods import MethodImportError, check_method
 from scenarios.sweep import isolation
@@ -60,6 +61,10 @@ def plan_sweep(
     if n_drawn is not None:
         if layouts_dir is None:
             raise drawn.LayoutDrawError("--layouts draw:N needs a folder to keep the drawn layouts in (eval --out)")
+    if data is not None and setups is not None:
+        raise protocol.EpisodeSpecError("--data and --setups exclude each other: the demonstrations come from the data "
+                                        "file (their layouts are the recorded ones), or from the generator on your "
+                                        "layouts; give one")
     methods = [_checked_method(m) for m in unique(methods)]
     for p in protocols:
         if p not in protocol.PROTOCOLS:
@@ -77,6 +82,12 @@ def plan_sweep(
             raise drawn.LayoutDrawError(
                 f"--layouts {layouts}: {', '.join(own)} plays on layouts of its own; drawn layouts are for the tasks "
                 f"on the shared table ({', '.join(drawn.drawable_task_names())}): give those with --tasks")
+    if data is not None:
+        held = set(tasks_in(data))
+        missing = [t.name for t in tasks_ if t.name not in held]
+        if missing:
+            raise protocol.EpisodeSpecError(f"--data {data!r} holds no demonstration of {', '.join(missing)} (it holds "
+                                            f"{', '.join(sorted(held)) or 'none'}); drop --tasks or name those")
     grid = {t.name: _task_grid(t, seeds[0], data) if n_drawn is None else
             (list(range(1, n_drawn + 1)), list(range(1, t.n_demos + 1))) for t in tasks_}
     for what, given, i in (("position", positions, 0), ("demonstration", demos, 1)):
