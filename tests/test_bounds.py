@@ -95,3 +95,9 @@ def test_data_and_setups_exclude_each_other_and_a_task_the_data_lacks_is_named(t
     _one_line(capsys, "--data and --setups")
     assert main(["eval", "--data", str(path), "--tasks", "cuppile", "--quiet", "--out", str(tmp_path / "o")]) == 2
     _one_line(capsys, "no demonstration of cuppile", "drink")
+
+
+def test_an_exception_whose_message_fails_is_still_the_methods_failure(capsys):
+    assert main(["run", "cuppile", "--method", f"{F}:UnprintableError", "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["failure"] == "method predict failed: Weird" and rec["success"] is False

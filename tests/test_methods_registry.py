@@ -221,3 +221,20 @@ def test_the_true_frame_ceiling_is_given_every_true_frame():
     assert bound.true_frames and not make_method("tp-planar", task=task).true_frames
     out = protocol.fit_and_predict(task, 1, 3, "tp-planar-true", "test2", 0)
     assert out.prediction.frames["object"].allclose(out.test.frames["object"])  # given, not inferred
+
+
+def test_a_prediction_of_the_wrong_dimension_complex_values_or_gripper_out_of_range_is_the_methods_error(demos):
+    T = 200
+    with pytest.raises(MethodOutputError, match=r"\(T, 2\) but the demonstrations are 3-D"):
+        as_prediction(np.zeros((T, 2)), demos, T, dim=3)
+    with pytest.raises(MethodOutputError, match="complex"):
+        as_prediction(np.zeros((T, 3)) + 1j, demos, T, dim=3)
+
+    class Answer:
+        robot = np.zeros((T, 3))
+        gripper = np.full(T, 5.0)
+
+    with pytest.raises(MethodOutputError, match=r"lie in \[0, 1\]"):
+        as_prediction(Answer(), demos, T, dim=3)
+    Answer.gripper = np.full(T, 1.0 + 1e-12)  # rounding at the edge is accepted, clipped
+    assert as_prediction(Answer(), demos, T, dim=3).gripper.max() == 1.0
