@@ -27,10 +27,12 @@ The distribution (:class:`LayoutDistribution`, every length in [m], every angle 
    ``table_margin`` inside its edges: the region lies between the two, where both reach.
 3. The robot's own cup spot (robot frame): at ``robot_cup_distance`` from the base, at a bearing in
    ``robot_cup_bearing`` from the robot's x axis, on the table, ``clearance`` from every grid cell.
-4. The human's cup start spots (human frame; the first is the one a one-object task uses, at the human's
-   right, the second at the left): depth in ``human_cup_depth``, lateral distance in
-   ``human_cup_lateral``, on the table, ``clearance`` from every grid cell, the robot's cup spot and
-   each other.
+4. The human's cup start spots stay where the human keeps them in the thesis' layouts (``human_cups``,
+   the human frame; :class:`scenarios.layout.setups.Setup`'s), kept when on the table and ``clearance``
+   from every grid cell, the robot's cup spot and each other. The objects' start spots are not frames a
+   method is given, so a spot moved between layouts would be a nuisance no method could see (measured,
+   no physics: Drink, seed 102, layout 2 held out, the cup's placement inferred 29 mm off with drawn
+   start spots and 11 mm with these).
 
 A step that finds nothing in ``step_tries`` draws starts the layout again from the seats (on the edges
 drawn). Every number is drawn from the ``numpy.random.Generator`` passed in, in a fixed order, and rounded
@@ -107,8 +109,8 @@ class LayoutDistribution:
             reach (a placement's own jitter is counted besides).
         robot_cup_distance: range of the robot's cup spot's distance from the base.
         robot_cup_bearing: range of its bearing from the robot's x axis (0 straight ahead, + to its left).
-        human_cup_depth, human_cup_lateral: ranges of a human cup start spot's depth and of its lateral
-            distance (the first at the human's right, the second at the left).
+        human_cups: the human's cup start spots, (depth, lateral) in the human frame (the thesis'
+            layouts'; the first at the human's right, the second at the left).
         clearance: least distance between a cup spot and a grid cell or another spot (two tapered cups'
             radii, 7 cm, a placement's jitter and room for a hand).
         table_margin: spots and grid cells at least this far inside the table's edges.
@@ -129,16 +131,14 @@ class LayoutDistribution:
     reach_margin: float = 0.02
     robot_cup_distance: tuple[float, float] = (0.32, 0.45)
     robot_cup_bearing: tuple[float, float] = (-1.3, 1.3)
-    human_cup_depth: tuple[float, float] = (0.06, 0.14)
-    human_cup_lateral: tuple[float, float] = (0.15, 0.30)
+    human_cups: tuple[tuple[float, float], ...] = ((0.09, -0.22), (0.09, 0.22))
     clearance: float = 0.13
     table_margin: float = 0.05
     step_tries: int = 50
     max_tries: int = 10_000
 
     def __post_init__(self) -> None:
-        for name in ("seat_distance", "region_depth", "region_lateral", "robot_cup_distance", "robot_cup_bearing",
-                     "human_cup_depth", "human_cup_lateral"):
+        for name in ("seat_distance", "region_depth", "region_lateral", "robot_cup_distance", "robot_cup_bearing"):
             lo, hi = getattr(self, name)
             if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
                 raise LayoutSamplerError(f"LayoutDistribution.{name} = {(lo, hi)!r}: give (low, high) with low <= high")
@@ -282,17 +282,13 @@ def _try_layout(rng: np.random.Generator, dist: LayoutDistribution, name: str, h
     else:
         return None
 
-    # 4. the human's cup start spots (human frame): the first at the right, the second at the left
-    spots, spots_w = [], [cup_w]
-    for side in (-1.0, 1.0):
-        for _ in range(dist.step_tries):
-            spot = np.round([rng.uniform(*dist.human_cup_depth), side * rng.uniform(*dist.human_cup_lateral)], 4)
-            spot_w = world_h(spot)[0]
-            if clear(spot_w, spots_w):
-                break
-        else:
+    # 4. the human's cup start spots: where the human keeps them in every thesis layout (their frame)
+    spots = [np.asarray(spot, dtype=np.float64) for spot in dist.human_cups]
+    spots_w = [cup_w]
+    for spot in spots:
+        spot_w = world_h(spot)[0]
+        if not clear(spot_w, spots_w):
             return None
-        spots.append(spot)
         spots_w.append(spot_w)
 
     return Setup(name, human_xy=(float(h_xy[0]), float(h_xy[1])), human_yaw=float(h_yaw),
