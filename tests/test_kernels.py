@@ -117,7 +117,8 @@ def test_yaw_search_and_costs_agree_with_numpy(axis, prior, monkeypatch):
     np.testing.assert_allclose(origins, origins0, atol=1e-12)
 
 
-@pytest.mark.parametrize("n,T,K", [(539, 200, 6), (140, 200, 3), (5, 7, 2), (1, 3, 1), (9, 1, 4), (6, 200, 3)])
+@pytest.mark.parametrize("n,T,K", [(539, 200, 6), (140, 200, 3), (5, 7, 2), (1, 3, 1), (9, 1, 4), (6, 200, 3),
+                                   (16, 9, 1), (17, 2, 3), (24, 200, 6), (64, 3, 5)])
 def test_open_end_dtw_is_dtaidistances_last_row_bit_for_bit(n, T, K):
     rng = np.random.default_rng(n + T + K)
     a, b = np.cumsum(rng.normal(size=(n, K)), axis=0), np.cumsum(rng.normal(size=(T, K)), axis=0)
@@ -125,6 +126,15 @@ def test_open_end_dtw_is_dtaidistances_last_row_bit_for_bit(n, T, K):
     em_kernel.dtw_last_row(a, b, K, out)
     _, paths = dtw_ndim.warping_paths(a, b, use_c=True)
     np.testing.assert_array_equal(np.sqrt(out), paths[-1, 1:])
+
+
+@pytest.mark.parametrize("n,T,K", [(539, 200, 3), (2, 5, 3), (40, 2, 2)])
+def test_open_end_dtw_with_velocities_is_dtaidistances_bit_for_bit(n, T, K, monkeypatch):
+    rng = np.random.default_rng(n * T)
+    a, b = np.cumsum(rng.normal(size=(n, K)), axis=0), np.cumsum(rng.normal(size=(T, K)), axis=0)
+    got = phase.dtw_prefix_costs_with_velocity(a, b, 0.01, 0.037, 0.8)
+    python(monkeypatch)
+    np.testing.assert_array_equal(got, phase.dtw_prefix_costs_with_velocity(a, b, 0.01, 0.037, 0.8))
 
 
 @pytest.mark.parametrize("n", [200, 140, 260])
@@ -168,3 +178,59 @@ def test_phase_estimate_is_the_same_with_either_kernel(monkeypatch):
     got = [phase.estimate_phase_with(part, ref, dt, 4.0) for dt in (None, 0.01)]
     python(monkeypatch)
     assert got == [phase.estimate_phase_with(part, ref, dt, 4.0) for dt in (None, 0.01)]
+
+
+@pytest.mark.parametrize("D,axis", [(2, None), (3, 0), (3, 1), (3, 2)])
+@pytest.mark.parametrize("scaling", [False, True])
+def test_plane_procrustes_agrees_with_numpy(D, axis, scaling):
+    from tpinfer.procrustes import _procrustes_python, procrustes_normalized  # noqa: PLC0415 - the reference
+
+    rng = np.random.default_rng(D + (axis or 0) + 5 * scaling)
+    for noise in (0.0, 0.01):
+        X = rng.normal(scale=0.3, size=(150, D))
+        R = rotation(rng, D, axis)
+        Y = 1.2 * X @ R.T + rng.normal(size=D) + rng.normal(scale=noise, size=X.shape)
+        w = rng.random(150)
+        w /= w.sum()
+        got = procrustes_normalized(X, Y, w, scaling=scaling, reflection=False, axis=axis)
+        ref = _procrustes_python(X, Y, w, scaling=scaling, reflection=False, axis=axis)
+        np.testing.assert_allclose(got.A, ref.A, atol=1e-12)
+        np.testing.assert_allclose(got.b, ref.b, atol=1e-12)
+        assert got.scale == pytest.approx(ref.scale, rel=1e-12)
+        assert got.residual == pytest.approx(ref.residual, rel=1e-8, abs=1e-18)
+        np.testing.assert_allclose(got.singular_values, ref.singular_values, rtol=1e-10)
+    flat = np.zeros((20, D))  # all points equal: the kernel leaves it to the Python code, which raises
+    assert em_kernel.procrustes(flat, flat, np.full(20, 0.05), D, -1 if axis is None else axis, scaling, 1e-10,
+                                1e-8) is None
+
+
+@pytest.mark.parametrize("D,axis,scaling", [(2, None, False), (2, None, True), (3, 2, True)])
+def test_local_step_agrees_with_numpy(D, axis, scaling, monkeypatch):
+    rng = np.random.default_rng(D + 3 * scaling)
+    m = 90
+    mean = rng.normal(scale=0.2, size=(m, D))
+    prec = 1.0 / 1e-3 * spd(rng, (m,), D, scale=1.0, cond=20.0)
+    true = Frame(rotation(rng, D, axis) * (1.1 if scaling else 1.0), rng.normal(scale=0.3, size=D))
+    other = Frame(rotation(rng, D, axis), rng.normal(scale=0.3, size=D))
+    y = true.apply(mean) + rng.normal(scale=0.002, size=(m, D))
+    start = Frame(rotation(rng, D, axis), true.b + 0.02)
+    omean = rng.normal(scale=0.2, size=(m, D))
+    oprec = 1.0 / 1e-2 * spd(rng, (m,), D, scale=1.0, cond=20.0)
+    world = [tp_partial._world(other.A, other.b, omean, oprec), tp_partial._world(start.A, start.b, mean, prec)]
+    prior = Prior.from_arrays(rng.normal(scale=0.05, size=(5, D)) + true.b)
+    for cost in (None, 1e3, 0.0):  # computed here; a step taken; one refused (it would raise the cost)
+        args = (y, mean, prec, world, 1, start, (scaling, False, axis), prior, cost)
+        res, share, trial, after, new = tp_partial._local_step(*args)
+        with monkeypatch.context() as mp:
+            python(mp)
+            res0, share0, trial0, after0, new0 = tp_partial._local_step(*args)
+        np.testing.assert_allclose(res.A, res0.A, atol=1e-10)
+        np.testing.assert_allclose(res.b, res0.b, atol=1e-10)
+        assert res.scale == pytest.approx(res0.scale, rel=1e-10)
+        assert res.residual == pytest.approx(res0.residual, rel=1e-7)
+        np.testing.assert_allclose(res.singular_values, res0.singular_values, rtol=1e-8)
+        assert share == pytest.approx(share0, rel=1e-10) and after == pytest.approx(after0, rel=1e-9)
+        assert (trial is None) == (trial0 is None) and (new is None) == (new0 is None)
+        if trial is not None:
+            np.testing.assert_allclose(trial[0], trial0[0], rtol=1e-10, atol=1e-10 * np.abs(trial0[0]).max())
+            np.testing.assert_allclose(trial[1], trial0[1], rtol=1e-10, atol=1e-10 * np.abs(trial0[1]).max())

@@ -32,11 +32,19 @@ def resample(x, steps: int = DEFAULT_STEPS) -> np.ndarray:
         raise ShapeError(f"resample: expected a (T, D) or (T,) array with T >= 2, got shape {arr.shape}")
     _check_steps(steps, "resample")
     require_finite(arr, "resample input")
+    return resample_checked(arr, steps)
+
+
+def resample_checked(arr: np.ndarray, steps: int) -> np.ndarray:
+    """:func:`resample` of an array already checked: a finite float64 (T', D) or (T',) array, T' >= 2, steps >= 2."""
     src = np.linspace(0.0, 1.0, arr.shape[0])
     dst = np.linspace(0.0, 1.0, steps)
     if arr.ndim == 1:
         return np.interp(dst, src, arr)
-    return np.stack([np.interp(dst, src, arr[:, d]) for d in range(arr.shape[1])], axis=1)
+    out = np.empty((steps, arr.shape[1]))
+    for d in range(arr.shape[1]):
+        out[:, d] = np.interp(dst, src, arr[:, d])
+    return out
 
 
 def _check_steps(steps, who: str) -> int:

@@ -342,45 +342,11 @@ static void inv_general(const double *M, int D, double *out) {
     }
 }
 
-static const char world_doc[] =
-    "world(means, precisions, A, b, D, per_step, rotation, P, h)\n"
-    "--\n\n"
-    "The summed world precisions P (T, D, D) and informations h (T, D) of F frames' per-step Gaussians\n"
-    "(eq 3.3-3.4): P = sum_f A_f^-T P_f A_f^-1, h = sum_f P_w,f (A_f m_f + b_f), as tpinfer.retrieval.fuse and\n"
-    "tpinfer.tp_partial._world. means (F, T, D), precisions (F, T, D, D); A (F, D, D) and b (F, D), or per step\n"
-    "(F, T, D, D) and (F, T, D) with per_step; rotation: every A is a rotation (its inverse its transpose).";
-
-static PyObject *k_world(PyObject *self, PyObject *args) {
-    (void)self;
-    PyObject *om, *op, *oA, *ob, *oP, *oh;
-    int D, per_step, rotation;
-    if (!PyArg_ParseTuple(args, "OOOOippOO", &om, &op, &oA, &ob, &D, &per_step, &rotation, &oP, &oh)) return NULL;
-    if (D != 2 && D != 3) {
-        PyErr_SetString(PyExc_ValueError, "em_kernel.world: D must be 2 or 3");
-        return NULL;
-    }
-    Bufs bs = {.n = 0};
-    Py_ssize_t nP, nm;
-    double *P = take(&bs, oP, -1, &nP, 1, "world", "P");
-    if (!P) return NULL;
-    Py_ssize_t T = nP / (D * D);
-    double *means = take(&bs, om, -1, &nm, 0, "world", "means");
-    if (!means) goto fail;
-    Py_ssize_t F = nm / (T * D);
-    if (F < 1 || nm != F * T * D || nP != T * D * D) {
-        PyErr_SetString(PyExc_ValueError, "em_kernel.world: means must be (F, T, D) and P (T, D, D)");
-        goto fail;
-    }
-    double *prec = take(&bs, op, F * T * D * D, NULL, 0, "world", "precisions");
-    if (!prec) goto fail;
-    double *A = take(&bs, oA, per_step ? F * T * D * D : F * D * D, NULL, 0, "world", "A");
-    if (!A) goto fail;
-    double *b = take(&bs, ob, per_step ? F * T * D : F * D, NULL, 0, "world", "b");
-    if (!b) goto fail;
-    double *h = take(&bs, oh, T * D, NULL, 1, "world", "h");
-    if (!h) goto fail;
-    int DD = D * D;
-    Py_BEGIN_ALLOW_THREADS
+/* The loop of k_world for one D, inlined with D a constant (D = 2, 3), so that the compiler unrolls the algebra. */
+static inline __attribute__((always_inline)) void world_loop(const double *means, const double *prec, const double *A,
+                                                             const double *b, Py_ssize_t F, Py_ssize_t T, int per_step,
+                                                             int rotation, double *P, double *h, const int D) {
+    const int DD = D * D;
     double ai[9], X[9], Pw[9], mu[3];
     for (Py_ssize_t f = 0; f < F; f++) {
         for (Py_ssize_t t = 0; t < T; t++) {
@@ -420,6 +386,50 @@ static PyObject *k_world(PyObject *self, PyObject *args) {
             for (int e = 0; e < DD; e++) Po[e] = f ? Po[e] + Pw[e] : Pw[e];
         }
     }
+}
+
+static const char world_doc[] =
+    "world(means, precisions, A, b, D, per_step, rotation, P, h)\n"
+    "--\n\n"
+    "The summed world precisions P (T, D, D) and informations h (T, D) of F frames' per-step Gaussians\n"
+    "(eq 3.3-3.4): P = sum_f A_f^-T P_f A_f^-1, h = sum_f P_w,f (A_f m_f + b_f), as tpinfer.retrieval.fuse and\n"
+    "tpinfer.tp_partial._world. means (F, T, D), precisions (F, T, D, D); A (F, D, D) and b (F, D), or per step\n"
+    "(F, T, D, D) and (F, T, D) with per_step; rotation: every A is a rotation (its inverse its transpose).";
+
+static PyObject *k_world(PyObject *self, PyObject *args) {
+    (void)self;
+    PyObject *om, *op, *oA, *ob, *oP, *oh;
+    int D, per_step, rotation;
+    if (!PyArg_ParseTuple(args, "OOOOippOO", &om, &op, &oA, &ob, &D, &per_step, &rotation, &oP, &oh)) return NULL;
+    if (D != 2 && D != 3) {
+        PyErr_SetString(PyExc_ValueError, "em_kernel.world: D must be 2 or 3");
+        return NULL;
+    }
+    Bufs bs = {.n = 0};
+    Py_ssize_t nP, nm;
+    double *P = take(&bs, oP, -1, &nP, 1, "world", "P");
+    if (!P) return NULL;
+    Py_ssize_t T = nP / (D * D);
+    double *means = take(&bs, om, -1, &nm, 0, "world", "means");
+    if (!means) goto fail;
+    Py_ssize_t F = nm / (T * D);
+    if (F < 1 || nm != F * T * D || nP != T * D * D) {
+        PyErr_SetString(PyExc_ValueError, "em_kernel.world: means must be (F, T, D) and P (T, D, D)");
+        goto fail;
+    }
+    double *prec = take(&bs, op, F * T * D * D, NULL, 0, "world", "precisions");
+    if (!prec) goto fail;
+    double *A = take(&bs, oA, per_step ? F * T * D * D : F * D * D, NULL, 0, "world", "A");
+    if (!A) goto fail;
+    double *b = take(&bs, ob, per_step ? F * T * D : F * D, NULL, 0, "world", "b");
+    if (!b) goto fail;
+    double *h = take(&bs, oh, T * D, NULL, 1, "world", "h");
+    if (!h) goto fail;
+    Py_BEGIN_ALLOW_THREADS
+    if (D == 3)
+        world_loop(means, prec, A, b, F, T, per_step, rotation, P, h, 3);
+    else
+        world_loop(means, prec, A, b, F, T, per_step, rotation, P, h, 2);
     Py_END_ALLOW_THREADS
     release_all(&bs);
     Py_RETURN_NONE;
@@ -797,16 +807,415 @@ static PyObject *k_yaw_search(PyObject *self, PyObject *args) {
     return Py_BuildValue("dNddNd", best, tuple_of(b, 3), cost, data, tuple_of(T.W, 9), T.trace_f);
 }
 
+/* ---- one re-linearised step of the likelihood (tpinfer.tp_partial._local_step), the in-plane design ---- */
+
+/* x = M^-1 r for an n x n M (n <= 5), Gaussian elimination with partial pivoting; 0 if a pivot is below
+ * 1e-13 of the largest entry (singular: the caller falls back to the least-squares solution). */
+static int solve_n(const double *M, const double *r, int n, double *x) {
+    double a[5][6], big = 0.0;
+    for (int k = 0; k < n; k++) {
+        for (int c = 0; c < n; c++) {
+            a[k][c] = M[n * k + c];
+            if (fabs(a[k][c]) > big) big = fabs(a[k][c]);
+        }
+        a[k][n] = r[k];
+    }
+    if (!(big > 0.0)) return 0;
+    for (int c = 0; c < n; c++) {
+        int p = c;
+        for (int k = c + 1; k < n; k++)
+            if (fabs(a[k][c]) > fabs(a[p][c])) p = k;
+        if (!(fabs(a[p][c]) > 1e-13 * big)) return 0;
+        if (p != c)
+            for (int e = 0; e <= n; e++) {
+                double tmp = a[c][e];
+                a[c][e] = a[p][e];
+                a[p][e] = tmp;
+            }
+        for (int k = c + 1; k < n; k++) {
+            double f = a[k][c] / a[c][c];
+            for (int e = c; e <= n; e++) a[k][e] -= f * a[c][e];
+        }
+    }
+    for (int k = n - 1; k >= 0; k--) {
+        double acc = a[k][n];
+        for (int e = k + 1; e < n; e++) acc -= a[k][e] * x[e];
+        x[k] = acc / a[k][k];
+    }
+    return 1;
+}
+
+/* out = M v for a D x D M */
+static inline void mv(const double *M, const double *v, int D, double *out) {
+    for (int r = 0; r < D; r++) {
+        double acc = 0.0;
+        for (int k = 0; k < D; k++) acc += M[D * r + k] * v[k];
+        out[r] = acc;
+    }
+}
+
+/* out = A B for D x D matrices */
+static inline void mm(const double *A, const double *B, int D, double *out) {
+    for (int r = 0; r < D; r++)
+        for (int c = 0; c < D; c++) {
+            double acc = 0.0;
+            for (int k = 0; k < D; k++) acc += A[D * r + k] * B[D * k + c];
+            out[D * r + c] = acc;
+        }
+}
+
+/* sum_t (y_t - mu_t)^T P_t (y_t - mu_t) with P_t = Po + P, mu_t = P_t^-1 (ho + h) (tp_partial._data_cost) */
+static double data_cost(const double *y, const double *Po, const double *ho, const double *P, const double *h,
+                        Py_ssize_t m, int D) {
+    int DD = D * D;
+    double cost = 0.0, Pt[9], S[9], hh[3], mu[3], e[3], Pe[3];
+    for (Py_ssize_t t = 0; t < m; t++) {
+        for (int k = 0; k < DD; k++) Pt[k] = Po[t * DD + k] + P[t * DD + k];
+        for (int k = 0; k < D; k++) hh[k] = ho[t * D + k] + h[t * D + k];
+        inv_sym(Pt, D, S);
+        mv(S, hh, D, mu);
+        for (int k = 0; k < D; k++) e[k] = y[t * D + k] - mu[k];
+        mv(Pt, e, D, Pe);
+        for (int k = 0; k < D; k++) cost += e[k] * Pe[k];
+    }
+    return cost;
+}
+
+/* tp_partial._prior_cost: (b - mu)^T L (b - mu), with a planar axis plus the yaw's term */
+static double prior_cost(const Yaw *pr, const double *A, const double *b, int D, int axis, int i, int j) {
+    if (!pr->prior) return 0.0;
+    double d[3], Ld[3], cost = 0.0;
+    for (int k = 0; k < D; k++) d[k] = b[k] - pr->mu[k];
+    for (int k = 0; k < D; k++) {
+        Ld[k] = 0.0;
+        for (int l = 0; l < D; l++) Ld[k] += d[l] * pr->L[D * l + k];
+    }
+    for (int k = 0; k < D; k++) cost += d[k] * Ld[k];
+    if (axis >= 0 && pr->yaw_prior) {
+        double w = np_mod(atan2(A[3 * j + i], A[3 * i + i]) - pr->yaw_mean + M_PI, 2.0 * M_PI) - M_PI;
+        cost += w * w / pr->yaw_var;
+    }
+    return cost;
+}
+
+static const char local_step_doc[] =
+    "local_step(y, mean, prec, P_f, h_f, P_o, h_o, D, axis, scaling, prior, old_A, old_b, before, P_new, h_new)\n"
+    "--\n\n"
+    "tpinfer.tp_partial._local_step for the in-plane design (D = 2, or D = 3 with a planar axis; axis -1: none):\n"
+    "frame f's re-linearised least-squares step (tp_partial._update) and whether it does not raise the objective\n"
+    "(tp_partial._descends). y, mean (m, D); prec (m, D, D) the frame's local precisions; P_f, h_f its current\n"
+    "world terms, P_o, h_o the other frames'; prior None or (precision (D*D floats), mean (D), yaw mean or None,\n"
+    "yaw variance or None); old_A, old_b the frame now (D*D and D floats); before: the data cost now, or NaN.\n"
+    "P_new (m, D, D), h_new (m, D): out, the step's world terms. Returns None where the normal matrix is singular\n"
+    "(the caller solves it by least squares), else (A, b, scale, residual, (sv0, sv1), share, taken, after, before).";
+
+static PyObject *k_local_step(PyObject *self, PyObject *args) {
+    (void)self;
+    PyObject *oy, *omean, *oprec, *oPf, *ohf, *oPo, *oho, *oprior, *oA0, *ob0, *oPn, *ohn;
+    int D, axis, scaling;
+    double before;
+    if (!PyArg_ParseTuple(args, "OOOOOOOiipOOOdOO", &oy, &omean, &oprec, &oPf, &ohf, &oPo, &oho, &D, &axis, &scaling,
+                          &oprior, &oA0, &ob0, &before, &oPn, &ohn))
+        return NULL;
+    if (!((D == 2 && axis == -1) || (D == 3 && axis >= 0 && axis <= 2))) {
+        PyErr_SetString(PyExc_ValueError, "em_kernel.local_step: D = 2 without an axis or D = 3 with axis 0, 1 or 2");
+        return NULL;
+    }
+    int i = axis < 0 ? 0 : (axis == 0 ? 1 : 0), j = axis < 0 ? 1 : (axis == 2 ? 1 : 2), Q = 2 + D, DD = D * D;
+    Bufs bs = {.n = 0};
+    Py_ssize_t ny;
+    const double *y = take(&bs, oy, -1, &ny, 0, "local_step", "y"), *mean = NULL, *prec = NULL, *Pf = NULL;
+    const double *hf = NULL, *Po = NULL, *ho = NULL;
+    double *Pn = NULL, *hn = NULL, *work = NULL;
+    Py_ssize_t m = y ? ny / D : 0;
+    if (y && (m < 1 || m * D != ny)) {
+        PyErr_SetString(PyExc_ValueError, "em_kernel.local_step: y must be (m, D) with m >= 1");
+        goto fail;
+    }
+    if (!y || !(mean = take(&bs, omean, m * D, NULL, 0, "local_step", "mean"))
+        || !(prec = take(&bs, oprec, m * DD, NULL, 0, "local_step", "prec"))
+        || !(Pf = take(&bs, oPf, m * DD, NULL, 0, "local_step", "P_f"))
+        || !(hf = take(&bs, ohf, m * D, NULL, 0, "local_step", "h_f"))
+        || !(Po = take(&bs, oPo, m * DD, NULL, 0, "local_step", "P_o"))
+        || !(ho = take(&bs, oho, m * D, NULL, 0, "local_step", "h_o"))
+        || !(Pn = take(&bs, oPn, m * DD, NULL, 1, "local_step", "P_new"))
+        || !(hn = take(&bs, ohn, m * D, NULL, 1, "local_step", "h_new")))
+        goto fail;
+    Yaw pr = {.prior = 0, .yaw_prior = 0};
+    if (oprior != Py_None) { /* the prior's fields of a Yaw (its arrays unused) */
+        PyObject *L, *mu, *ym, *yv;
+        if (!PyArg_ParseTuple(oprior, "OOOO", &L, &mu, &ym, &yv)) goto fail;
+        PyObject *sL = PySequence_Fast(L, "prior precision"), *smu = PySequence_Fast(mu, "prior mean");
+        if (!sL || !smu || PySequence_Fast_GET_SIZE(sL) != DD || PySequence_Fast_GET_SIZE(smu) != D) {
+            Py_XDECREF(sL);
+            Py_XDECREF(smu);
+            if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "em_kernel.local_step: the prior needs D*D + D values");
+            goto fail;
+        }
+        for (int e = 0; e < DD; e++) pr.L[e] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(sL, e));
+        for (int e = 0; e < D; e++) pr.mu[e] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(smu, e));
+        Py_DECREF(sL);
+        Py_DECREF(smu);
+        pr.prior = 1;
+        if (ym != Py_None && yv != Py_None) {
+            pr.yaw_prior = 1;
+            pr.yaw_mean = PyFloat_AsDouble(ym);
+            pr.yaw_var = PyFloat_AsDouble(yv);
+        }
+    }
+    double A0[9], b0[3];
+    {
+        PyObject *sA = PySequence_Fast(oA0, "old A"), *sb = PySequence_Fast(ob0, "old b");
+        if (!sA || !sb || PySequence_Fast_GET_SIZE(sA) != DD || PySequence_Fast_GET_SIZE(sb) != D) {
+            Py_XDECREF(sA);
+            Py_XDECREF(sb);
+            if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "em_kernel.local_step: old_A needs D*D, old_b D values");
+            goto fail;
+        }
+        for (int e = 0; e < DD; e++) A0[e] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(sA, e));
+        for (int e = 0; e < D; e++) b0[e] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(sb, e));
+        Py_DECREF(sA);
+        Py_DECREF(sb);
+    }
+    if (PyErr_Occurred()) goto fail;
+    /* per step: K = P_t^-1 P_f, W = P_f K, k = P_t^-1 h_o, P_f (y - k) */
+    work = PyMem_Malloc(m * (2 * DD + 2 * D) * sizeof(double));
+    if (!work) {
+        PyErr_NoMemory();
+        goto fail;
+    }
+    double *Ks = work, *Ws = work + m * DD, *ks = work + 2 * m * DD, *Pys = ks + m * D;
+    double G[25] = {0}, rhs[5] = {0}, Wsum[9] = {0}, trf = 0.0, q[5], A[9], sA[9], b[3], resid = 0.0;
+    double scale = 1.0, after = 0.0, sv[2], share;
+    int solved;
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t t = 0; t < m; t++) {
+        const double *pf = Pf + t * DD, *mt = mean + t * D;
+        double Pt[9], S[9], *K = Ks + t * DD, *W = Ws + t * DD, *k = ks + t * D, *Py = Pys + t * D, yk[3];
+        double B[3][5] = {{0}}, cc[3] = {0}, WB[3][5], r[3], Wc[3];
+        for (int e = 0; e < DD; e++) Pt[e] = Po[t * DD + e] + pf[e];
+        inv_sym(Pt, D, S);
+        mv(S, ho + t * D, D, k);
+        mm(S, pf, D, K);
+        mm(pf, K, D, W);
+        for (int e = 0; e < D; e++) yk[e] = y[t * D + e] - k[e];
+        mv(pf, yk, D, Py);
+        B[i][0] = mt[i]; B[i][1] = -mt[j]; B[j][0] = mt[j]; B[j][1] = mt[i];
+        for (int e = 0; e < D; e++) B[e][2 + e] = 1.0;
+        if (axis >= 0) cc[axis] = mt[axis];
+        for (int r0 = 0; r0 < D; r0++)
+            for (int c = 0; c < Q; c++) {
+                double acc = 0.0;
+                for (int e = 0; e < D; e++) acc += W[D * r0 + e] * B[e][c];
+                WB[r0][c] = acc;
+            }
+        for (int a = 0; a < Q; a++)
+            for (int c = 0; c < Q; c++) {
+                double acc = 0.0;
+                for (int e = 0; e < D; e++) acc += B[e][a] * WB[e][c];
+                G[Q * a + c] += acc;
+            }
+        mv(W, cc, D, Wc);
+        for (int e = 0; e < D; e++) r[e] = Py[e] - Wc[e];
+        for (int a = 0; a < Q; a++) {
+            double acc = 0.0;
+            for (int e = 0; e < D; e++) acc += B[e][a] * r[e];
+            rhs[a] += acc;
+        }
+        for (int e = 0; e < DD; e++) Wsum[e] += W[e];
+        for (int e = 0; e < D; e++) trf += pf[D * e + e];
+    }
+    solved = solve_n(G, rhs, Q, q);
+    if (solved) {
+        /* tp_partial._rotation, the in-plane form */
+        double h = hypot(q[0], q[1]), cth = 1.0, sth = 0.0;
+        if (h > 0) { cth = q[0] / h; sth = q[1] / h; }
+        for (int e = 0; e < DD; e++) A[e] = (e % (D + 1) == 0) ? 1.0 : 0.0;
+        A[D * i + i] = A[D * j + j] = cth;
+        A[D * j + i] = sth;
+        A[D * i + j] = -sth;
+        scale = (scaling && h > 0) ? h : 1.0;
+        for (int e = 0; e < DD; e++) sA[e] = scale * A[e];
+        double rhs2[3] = {0}, M[9], r2[3];
+        for (Py_ssize_t t = 0; t < m; t++) {
+            double x[3], Wx[3];
+            mv(sA, mean + t * D, D, x);
+            mv(Ws + t * DD, x, D, Wx);
+            for (int e = 0; e < D; e++) rhs2[e] += Pys[t * D + e] - Wx[e];
+        }
+        for (int e = 0; e < DD; e++) M[e] = Wsum[e] + (pr.prior ? pr.L[e] : 0.0);
+        for (int e = 0; e < D; e++) {
+            double Lmu = 0.0;
+            if (pr.prior)
+                for (int l = 0; l < D; l++) Lmu += pr.L[D * e + l] * pr.mu[l];
+            r2[e] = rhs2[e] + Lmu;
+        }
+        solved = solve_n(M, r2, D, b);
+    }
+    if (solved) {
+        for (Py_ssize_t t = 0; t < m; t++) { /* the residual and the step's world terms */
+            double x[3], Kx[3], ai[9], X[9], Pw[9], mu[3];
+            mv(sA, mean + t * D, D, x);
+            for (int e = 0; e < D; e++) x[e] += b[e];
+            mv(Ks + t * DD, x, D, Kx);
+            for (int e = 0; e < D; e++) {
+                double ee = y[t * D + e] - ks[t * D + e] - Kx[e];
+                resid += ee * ee;
+            }
+            inv_general(sA, D, ai);
+            const double *Pl = prec + t * DD;
+            for (int r0 = 0; r0 < D; r0++) /* a_inv^T P a_inv, as the world kernel */
+                for (int c = 0; c < D; c++) {
+                    double acc = 0.0;
+                    for (int k = 0; k < D; k++) acc += ai[D * k + r0] * Pl[D * k + c];
+                    X[D * r0 + c] = acc;
+                }
+            for (int r0 = 0; r0 < D; r0++)
+                for (int c = 0; c < D; c++) {
+                    double acc = 0.0;
+                    for (int k = 0; k < D; k++) acc += X[D * r0 + k] * ai[D * k + c];
+                    Pw[D * r0 + c] = acc;
+                }
+            for (int r0 = 0; r0 < D; r0++) {
+                double acc = 0.0;
+                for (int k = 0; k < D; k++) acc += mean[t * D + k] * sA[D * r0 + k];
+                mu[r0] = acc + b[r0];
+            }
+            for (int e = 0; e < DD; e++) Pn[t * DD + e] = Pw[e];
+            mv(Pw, mu, D, hn + t * D);
+        }
+        resid /= (double)m;
+        double g00 = G[0], g01 = G[1], g10 = G[Q], g11 = G[Q + 1]; /* the rotation block's eigenvalues */
+        double mid = 0.5 * (g00 + g11), rad = hypot(0.5 * (g00 - g11), 0.5 * (g01 + g10));
+        sv[0] = sqrt(fmax(mid + rad, 0.0));
+        sv[1] = sqrt(fmax(mid - rad, 0.0));
+        share = (Wsum[0] + Wsum[D + 1] + (D == 3 ? Wsum[8] : 0.0)) / trf;
+        after = data_cost(y, Po, ho, Pn, hn, m, D);
+        if (isnan(before)) before = data_cost(y, Po, ho, Pf, hf, m, D);
+    }
+    Py_END_ALLOW_THREADS
+    PyMem_Free(work);
+    release_all(&bs);
+    if (!solved) Py_RETURN_NONE;
+    int taken = after + prior_cost(&pr, sA, b, D, axis, i, j) <= before + prior_cost(&pr, A0, b0, D, axis, i, j);
+    return Py_BuildValue("NNdd(dd)dNdd", tuple_of(A, DD), tuple_of(b, D), scale, resid, sv[0], sv[1], share,
+                         PyBool_FromLong(taken), after, before);
+fail:
+    PyMem_Free(work);
+    release_all(&bs);
+    return NULL;
+}
+
+/* ---- weighted Procrustes of a rotation in a plane (tpinfer.procrustes.procrustes_normalized) ---- */
+
+static const char procrustes_doc[] =
+    "procrustes(X, Y, w, D, axis, scaling, spread_rtol, rank_rtol)\n"
+    "--\n\n"
+    "tpinfer.procrustes.procrustes_normalized for a rotation in a plane: about `axis` (D = 3) or the 2-D rotation\n"
+    "(D = 2, axis -1), no mirror. X, Y (N, D), w (N,) summing to 1. Returns (A (D*D floats), b (D), scale,\n"
+    "residual, (sv0, sv1)), or None where the Python function raises (degenerate points, overflow, a scale <= 0).";
+
+static PyObject *k_procrustes(PyObject *self, PyObject *args) {
+    (void)self;
+    PyObject *oX, *oY, *ow;
+    int D, axis, scaling;
+    double spread_rtol, rank_rtol;
+    if (!PyArg_ParseTuple(args, "OOOiipdd", &oX, &oY, &ow, &D, &axis, &scaling, &spread_rtol, &rank_rtol)) return NULL;
+    if (!((D == 2 && axis == -1) || (D == 3 && axis >= 0 && axis <= 2))) {
+        PyErr_SetString(PyExc_ValueError, "em_kernel.procrustes: D = 2 without an axis or D = 3 with axis 0, 1 or 2");
+        return NULL;
+    }
+    Bufs bs = {.n = 0};
+    Py_ssize_t N;
+    const double *w = take(&bs, ow, -1, &N, 0, "procrustes", "w"), *X = NULL, *Y = NULL;
+    if (!w || !(X = take(&bs, oX, N * D, NULL, 0, "procrustes", "X")) || !(Y = take(&bs, oY, N * D, NULL, 0,
+                                                                                       "procrustes", "Y"))) {
+        release_all(&bs);
+        return NULL;
+    }
+    int i = axis < 0 ? 0 : (axis == 0 ? 1 : 0), j = axis < 0 ? 1 : (axis == 2 ? 1 : 2), ok = 1;
+    double mx[3] = {0}, my[3] = {0}, vx = 0.0, vy = 0.0, M[9] = {0}, A[9], b[3], sv[2], scale = 1.0, res = 0.0;
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t n = 0; n < N; n++)
+        for (int k = 0; k < D; k++) {
+            mx[k] += w[n] * X[n * D + k];
+            my[k] += w[n] * Y[n * D + k];
+        }
+    for (Py_ssize_t n = 0; n < N; n++) {
+        double xc[3], yc[3], sx = 0.0, sy = 0.0;
+        for (int k = 0; k < D; k++) {
+            xc[k] = X[n * D + k] - mx[k];
+            yc[k] = Y[n * D + k] - my[k];
+            sx += xc[k] * xc[k];
+            sy += yc[k] * yc[k];
+        }
+        vx += w[n] * sx;
+        vy += w[n] * sy;
+        for (int r = 0; r < D; r++)
+            for (int c = 0; c < D; c++) M[D * r + c] += (yc[r] * w[n]) * xc[c];
+    }
+    double msx = vx, msy = vy;
+    for (int k = 0; k < D; k++) {
+        msx += mx[k] * mx[k];
+        msy += my[k] * my[k];
+    }
+    if (!isfinite(vx * vy) || vx <= spread_rtol * spread_rtol * (1.0 + msx) || vy <= spread_rtol * spread_rtol * (1.0 + msy))
+        ok = 0;
+    double tol = rank_rtol * sqrt(vx * vy);
+    double mii = M[D * i + i], mij = M[D * i + j], mji = M[D * j + i], mjj = M[D * j + j];
+    double c = mii + mjj, s_ = mji - mij;
+    double p = hypot(mii + mjj, mji - mij), q = hypot(mii - mjj, mij + mji); /* procrustes.plane_singular_values */
+    sv[0] = 0.5 * (p + q);
+    sv[1] = 0.5 * fabs(p - q);
+    if (ok && (axis >= 0 ? hypot(c, s_) <= tol : !(sv[0] > tol))) ok = 0;
+    if (ok) {
+        double th = atan2(s_, c), ct = cos(th), st = sin(th);
+        for (int e = 0; e < D * D; e++) A[e] = (e % (D + 1) == 0) ? 1.0 : 0.0;
+        A[D * i + i] = A[D * j + j] = ct;
+        A[D * j + i] = st;
+        A[D * i + j] = -st;
+        if (scaling) {
+            double tr = 0.0;
+            for (int e = 0; e < D * D; e++) tr += A[e] * M[e];
+            scale = tr / vx;
+            if (!(scale > 0)) ok = 0;
+        }
+    }
+    if (ok) {
+        for (int r = 0; r < D; r++) {
+            double acc = 0.0;
+            for (int k = 0; k < D; k++) acc += A[D * r + k] * mx[k];
+            b[r] = my[r] - scale * acc;
+        }
+        for (Py_ssize_t n = 0; n < N; n++) {
+            double e2 = 0.0;
+            for (int r = 0; r < D; r++) {
+                double acc = 0.0;
+                for (int k = 0; k < D; k++) acc += (scale * X[n * D + k]) * A[D * r + k];
+                double e = Y[n * D + r] - (acc + b[r]);
+                e2 += e * e;
+            }
+            res += w[n] * e2;
+        }
+    }
+    Py_END_ALLOW_THREADS
+    release_all(&bs);
+    if (!ok) Py_RETURN_NONE;
+    return Py_BuildValue("NNdd(dd)", tuple_of(A, D * D), tuple_of(b, D), scale, res, sv[0], sv[1]);
+}
+
 /* ---- open-end DTW (tpinfer.phase.dtw_prefix_costs) ---- */
 
 static const char dtw_doc[] =
-    "dtw_last_row(s1, s2, K, out)\n"
+    "dtw_last_row(s1, s2, K, out, dt1=0, dt2=0, weight=1)\n"
     "--\n\n"
     "The last row of the accumulated DTW cost matrix of s1 (n, K) against s2 (T, K), squared Euclidean steps,\n"
+    "with dt1, dt2 > 0 of the points and their velocities (weight times the central differences of periods dt1, dt2;\n"
+    "tpinfer.phase.dtw_prefix_costs_with_velocity),\n"
     "no window: out[j] = the cheapest sum over a warping path of all of s1 and s2[:j + 1] (dtaidistance's\n"
     "warping_paths before its square root, the numbers tpinfer.phase reads off its last row).";
 
-#define DTW_ROWS 4
+#define DTW_ROWS 6
 
 /* One cell of the recurrence: the step cost plus the cheapest of the three cells before it */
 static inline double dtw_cell(double d, double diag, double up, double left) {
@@ -819,7 +1228,7 @@ static inline double dtw_cell(double d, double diag, double up, double left) {
  * interleave: cell (r, j) needs (r, j - 1), (r - 1, j) and (r - 1, j - 1), all computed at earlier steps.
  * cur[r] is row r's value of the last step, old[r] the one before. */
 static void dtw_rows(const double *d, Py_ssize_t T, int R, const double *prev, double *next) {
-    double cur[DTW_ROWS], old[DTW_ROWS], v[DTW_ROWS];
+    double cur[8 > DTW_ROWS ? 8 : DTW_ROWS], old[8 > DTW_ROWS ? 8 : DTW_ROWS], v[8 > DTW_ROWS ? 8 : DTW_ROWS];
     for (int r = 0; r < R; r++) cur[r] = old[r] = INFINITY;
     next[0] = INFINITY;
     Py_ssize_t step = 0, last = T + R - 1;
@@ -839,20 +1248,17 @@ static void dtw_rows(const double *d, Py_ssize_t T, int R, const double *prev, d
             if (r == R - 1) next[j + 1] = v[r];
         }
     }
-    if (step < last) { /* four rows, all active: unrolled */
-        const double *d0 = d, *d1 = d + T, *d2 = d + 2 * T, *d3 = d + 3 * T;
-        double c0 = cur[0], c1 = cur[1], c2 = cur[2], c3 = cur[3], o0 = old[0], o1 = old[1], o2 = old[2];
+    if (step < last) { /* every row active: the same cells with the loops over the rows unrolled */
+        double c[DTW_ROWS], o[DTW_ROWS];
+        for (int r = 0; r < DTW_ROWS; r++) { c[r] = cur[r]; o[r] = old[r]; }
         for (; step < T; step++) {
-            double v0 = dtw_cell(d0[step], prev[step], prev[step + 1], c0);
-            double v1 = dtw_cell(d1[step - 1], o0, c0, c1);
-            double v2 = dtw_cell(d2[step - 2], o1, c1, c2);
-            double v3 = dtw_cell(d3[step - 3], o2, c2, c3);
-            o0 = c0; o1 = c1; o2 = c2;
-            c0 = v0; c1 = v1; c2 = v2; c3 = v3;
-            next[step - 2] = v3;
+            double w[DTW_ROWS];
+            w[0] = dtw_cell(d[step], prev[step], prev[step + 1], c[0]);
+            for (int r = 1; r < DTW_ROWS; r++) w[r] = dtw_cell(d[r * T + step - r], o[r - 1], c[r - 1], c[r]);
+            for (int r = 0; r < DTW_ROWS; r++) { o[r] = c[r]; c[r] = w[r]; }
+            next[step - DTW_ROWS + 2] = w[DTW_ROWS - 1];
         }
-        cur[0] = c0; cur[1] = c1; cur[2] = c2; cur[3] = c3;
-        old[0] = o0; old[1] = o1; old[2] = o2;
+        for (int r = 0; r < DTW_ROWS; r++) { cur[r] = c[r]; old[r] = o[r]; }
         for (; step < last; step++) { /* the rows end one after the other */
             for (int r = 0; r < R; r++) {
                 Py_ssize_t j = step - r;
@@ -870,6 +1276,48 @@ static void dtw_rows(const double *d, Py_ssize_t T, int R, const double *prev, d
         }
     }
 }
+
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#include <immintrin.h>
+#define DTW_AVX2 1
+#define AVX_ROWS 8
+
+/* dtw_rows for 8 rows at once in two AVX2 vectors (lanes = rows, row r one column behind row r - 1), the step
+ * costs computed in the same loop: at step s lane r computes column s - r from the values lane r - 1 had one and two
+ * steps before (the lanes shifted by one) and its own; the same operations as step_costs and dtw_cell, so the same
+ * numbers. a8: the 8 rows' points component-first (K2 x 8); s2r: the reference component-first, reversed, with 8
+ * zeros at either end (K2 x (T + 16)): lane r at step s reads s2r[k][8 + T - 1 - s + r]. prev: the row above (T + 1
+ * values). A lane before its row starts stays inf (every cell it reads is inf), after its end it is never read. */
+__attribute__((target("avx2"))) static void dtw_rows8_avx2(const double *a8, const double *s2r, int K2, Py_ssize_t T,
+                                                           const double *prev, double *next) {
+    const __m256d inf = _mm256_set1_pd(INFINITY);
+    __m256d c_lo = inf, c_hi = inf, g_hi = inf; /* the last step's values; the diagonal ones: */
+    __m256d g_lo = _mm256_set_pd(INFINITY, INFINITY, INFINITY, prev[0]); /* lane 0 starts from the row above */
+    Py_ssize_t W = T + 16;
+    next[0] = INFINITY;
+    for (Py_ssize_t s = 0; s < T + AVX_ROWS - 1; s++) {
+        const double *q = s2r + 8 + T - 1 - s;
+        __m256d d_lo = _mm256_setzero_pd(), d_hi = _mm256_setzero_pd();
+        for (int k = 0; k < K2; k++) {
+            __m256d e_lo = _mm256_sub_pd(_mm256_loadu_pd(a8 + 8 * k), _mm256_loadu_pd(q + k * W));
+            __m256d e_hi = _mm256_sub_pd(_mm256_loadu_pd(a8 + 8 * k + 4), _mm256_loadu_pd(q + k * W + 4));
+            d_lo = _mm256_add_pd(d_lo, _mm256_mul_pd(e_lo, e_lo));
+            d_hi = _mm256_add_pd(d_hi, _mm256_mul_pd(e_hi, e_hi));
+        }
+        __m256d p_lo = _mm256_permute4x64_pd(c_lo, _MM_SHUFFLE(2, 1, 0, 3)); /* (c3, c0, c1, c2) */
+        __m256d p_hi = _mm256_permute4x64_pd(c_hi, _MM_SHUFFLE(2, 1, 0, 3)); /* (c7, c4, c5, c6) */
+        __m256d u_lo = _mm256_blend_pd(p_lo, _mm256_set1_pd(s < T ? prev[s + 1] : INFINITY), 1);
+        __m256d u_hi = _mm256_blend_pd(p_hi, p_lo, 1); /* (c3, c4, c5, c6) */
+        __m256d m_lo = _mm256_min_pd(_mm256_min_pd(g_lo, u_lo), c_lo);
+        __m256d m_hi = _mm256_min_pd(_mm256_min_pd(g_hi, u_hi), c_hi);
+        c_lo = _mm256_add_pd(d_lo, m_lo);
+        c_hi = _mm256_add_pd(d_hi, m_hi);
+        g_lo = u_lo; /* next step's diagonal is this step's up */
+        g_hi = u_hi;
+        if (s >= AVX_ROWS - 1) _mm_storeh_pd(next + (s - AVX_ROWS + 2), _mm256_extractf128_pd(c_hi, 1));
+    }
+}
+#endif
 
 /* The step costs of one row: d[j] = sum_k (a_k - s2[j, k])^2, the components summed in order (s2t: s2
  * component-first). Written out for K = 3 and 6 (positions; positions and velocities), so that the sum over
@@ -898,13 +1346,32 @@ VECTOR_CLONES static void step_costs(const double *a, const double *s2t, Py_ssiz
     }
 }
 
+/* points (n, K) and, with dt > 0, their weight-scaled velocities (tpinfer.phase._with_velocity: numpy.gradient's
+ * central differences, first-order at the ends, the same operations) side by side: out (n, K2), K2 = K or 2 K */
+static void with_velocity(const double *p, Py_ssize_t n, int K, double dt, double weight, double *out) {
+    int K2 = dt > 0 ? 2 * K : K;
+    for (Py_ssize_t t = 0; t < n; t++) {
+        for (int k = 0; k < K; k++) out[t * K2 + k] = p[t * K + k];
+        if (dt <= 0) continue;
+        for (int k = 0; k < K; k++) {
+            double v;
+            if (n < 2) v = 0.0;
+            else if (t == 0) v = (p[K + k] - p[k]) / dt;
+            else if (t == n - 1) v = (p[t * K + k] - p[(t - 1) * K + k]) / dt;
+            else v = (p[(t + 1) * K + k] - p[(t - 1) * K + k]) / (2.0 * dt);
+            out[t * K2 + K + k] = v * weight;
+        }
+    }
+}
+
 static PyObject *k_dtw_last_row(PyObject *self, PyObject *args) {
     (void)self;
     PyObject *o1, *o2, *oo;
     int K;
-    if (!PyArg_ParseTuple(args, "OOiO", &o1, &o2, &K, &oo)) return NULL;
-    if (K < 1) {
-        PyErr_SetString(PyExc_ValueError, "em_kernel.dtw_last_row: K must be >= 1");
+    double dt1 = 0.0, dt2 = 0.0, weight = 1.0;
+    if (!PyArg_ParseTuple(args, "OOiO|ddd", &o1, &o2, &K, &oo, &dt1, &dt2, &weight)) return NULL;
+    if (K < 1 || (dt1 > 0) != (dt2 > 0)) {
+        PyErr_SetString(PyExc_ValueError, "em_kernel.dtw_last_row: K must be >= 1 and both periods > 0 or neither");
         return NULL;
     }
     Bufs bs = {.n = 0};
@@ -916,27 +1383,55 @@ static PyObject *k_dtw_last_row(PyObject *self, PyObject *args) {
         return NULL;
     }
     Py_ssize_t n = n1 / K, T = n2 / K;
-    if (n < 1 || T < 1 || n * K != n1 || T * K != n2) {
+    if (n < 1 || T < 1 || n * K != n1 || T * K != n2 || (dt1 > 0 && (n < 2 || T < 2))) {
         release_all(&bs);
-        PyErr_SetString(PyExc_ValueError, "em_kernel.dtw_last_row: s1 and s2 must be (n, K) and (T, K)");
+        PyErr_SetString(PyExc_ValueError, "em_kernel.dtw_last_row: s1 and s2 must be (n, K) and (T, K) (n, T >= 2 "
+                                          "with velocities)");
         return NULL;
     }
+    int K2 = dt1 > 0 ? 2 * K : K, avx2 = 0;
+#ifdef DTW_AVX2
+    avx2 = __builtin_cpu_supports("avx2");
+#endif
     double *out = take(&bs, oo, T, NULL, 1, "dtw_last_row", "out");
-    double *work = out ? PyMem_Malloc(((DTW_ROWS + 2) * T + 2 * (T + 1) + K * T) * sizeof(double)) : NULL;
+    Py_ssize_t rows_max = DTW_ROWS > 8 ? DTW_ROWS : 8, prev_len = T + 1 + 8;
+    double *work = out ? PyMem_Malloc((rows_max * T + 2 * prev_len + (Py_ssize_t)K2 * (n + 3 * T + 24))
+                                      * sizeof(double)) : NULL;
     if (!work) {
         release_all(&bs);
         return out ? PyErr_NoMemory() : NULL;
     }
     Py_BEGIN_ALLOW_THREADS
-    double *prev = work, *next = work + (T + 1), *d = work + 2 * (T + 1), *s2t = d + DTW_ROWS * T;
+    double *prev = work, *next = work + prev_len, *d = work + 2 * prev_len, *s2t = d + rows_max * T;
+    double *a1 = s2t + (Py_ssize_t)K2 * T, *a2 = a1 + (Py_ssize_t)K2 * n, *s2r = a2 + (Py_ssize_t)K2 * T;
+    double *a8 = s2r + (Py_ssize_t)K2 * (T + 16);
+    for (Py_ssize_t jj = 0; jj < 2 * prev_len; jj++) work[jj] = INFINITY; /* the padding read past the rows */
+    with_velocity(s1, n, K, dt1, weight, a1);
+    with_velocity(s2, T, K, dt2, weight, a2);
     for (Py_ssize_t jj = 0; jj < T; jj++) /* s2 component-first, so that the step costs vectorise */
-        for (int k = 0; k < K; k++) s2t[k * T + jj] = s2[jj * K + k];
+        for (int k = 0; k < K2; k++) s2t[k * T + jj] = a2[jj * K2 + k];
+    for (int k = 0; k < K2; k++) /* and reversed, padded (dtw_rows8_avx2) */
+        for (Py_ssize_t q = 0; q < T + 16; q++)
+            s2r[k * (T + 16) + q] = (q >= 8 && q < T + 8) ? a2[(T + 7 - q) * K2 + k] : 0.0;
     prev[0] = 0.0;
     for (Py_ssize_t jj = 1; jj <= T; jj++) prev[jj] = INFINITY;
-    for (Py_ssize_t i0 = 0; i0 < n; i0 += DTW_ROWS) {
-        int R = n - i0 < DTW_ROWS ? (int)(n - i0) : DTW_ROWS;
-        for (int r = 0; r < R; r++) step_costs(s1 + (i0 + r) * K, s2t, T, K, d + r * T);
-        dtw_rows(d, T, R, prev, next);
+    int rows = DTW_ROWS;
+#ifdef DTW_AVX2
+    if (avx2) rows = AVX_ROWS;
+#endif
+    for (Py_ssize_t i0 = 0; i0 < n; i0 += rows) {
+        int R = n - i0 < rows ? (int)(n - i0) : rows;
+#ifdef DTW_AVX2
+        if (avx2 && R == AVX_ROWS) {
+            for (int r = 0; r < AVX_ROWS; r++)
+                for (int k = 0; k < K2; k++) a8[8 * k + r] = a1[(i0 + r) * K2 + k];
+            dtw_rows8_avx2(a8, s2r, K2, T, prev, next);
+        } else
+#endif
+        {
+            for (int r = 0; r < R; r++) step_costs(a1 + (i0 + r) * K2, s2t, T, K2, d + r * T);
+            dtw_rows(d, T, R, prev, next);
+        }
         double *tmp = prev;
         prev = next;
         next = tmp;
@@ -1025,6 +1520,8 @@ static PyMethodDef methods[] = {
     {"yaw_search", k_yaw_search, METH_VARARGS, yaw_search_doc},
     {"dtw_last_row", k_dtw_last_row, METH_VARARGS, dtw_doc},
     {"align", k_align, METH_VARARGS, align_doc},
+    {"local_step", k_local_step, METH_VARARGS, local_step_doc},
+    {"procrustes", k_procrustes, METH_VARARGS, procrustes_doc},
     {"planar", em_planar, METH_VARARGS, planar_doc},
     {NULL, NULL, 0, NULL},
 };

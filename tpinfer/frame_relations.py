@@ -41,19 +41,36 @@ def _relative(first: Frame, second: Frame) -> tuple[np.ndarray, np.ndarray]:
     ``A₁⁻¹ A₂`` (its polar factor: the relative rotation, mirror included, of scaled frames too;
     ``A₁⁻¹ A₂`` itself when it is orthogonal already, as between the tasks' rotation frames)."""
     D = first.A.shape[0]
-    X = np.linalg.solve(first.A, np.hstack([second.A, (second.b - first.b)[:, None]]))  # [A₁⁻¹ A₂ | offset]
+    return _polar(np.linalg.solve(first.A, np.hstack([second.A, (second.b - first.b)[:, None]])), D)
+
+
+def _polar(X: np.ndarray, D: int) -> tuple[np.ndarray, np.ndarray]:
+    """(offset, orthogonal part) of ``X = [A₁⁻¹ A₂ | A₁⁻¹ (b₂ - b₁)]`` (D, D + 1) (:func:`_relative`)."""
     M = X[:, :D]
-    gram = (M.T @ M).ravel().tolist()
-    if max(abs(v - (1.0 if k % (D + 1) == 0 else 0.0)) for k, v in enumerate(gram)) > 1e-9:
+    if not _orthogonal(M.tolist()):
         U, _, Vt = np.linalg.svd(M)
         M = U @ Vt
     return X[:, D], M
 
 
-def _angle(R: np.ndarray, ref: np.ndarray) -> float:
-    """The angle [rad] of the rotation ``refᵀ R`` (D = 2 or 3: ``tr = (D - 2) + 2 cos θ``)."""
-    D = R.shape[0]
-    tr = sum(a * b for a, b in zip(R.ravel().tolist(), ref.ravel().tolist(), strict=True))
+def _orthogonal(rows: list[list[float]]) -> bool:
+    """Whether ``MᵀM = I`` to 1e-9 in every entry (``rows`` the 2 x 2 or 3 x 3 matrix M), written out on floats."""
+    if len(rows) == 3:
+        (a, b, c), (d, e, f), (g, h, i) = rows
+        diag = (a * a + d * d + g * g, b * b + e * e + h * h, c * c + f * f + i * i)
+        off = (a * b + d * e + g * h, a * c + d * f + g * i, b * c + e * f + h * i)
+    else:
+        (a, b), (c, d) = rows
+        diag, off = (a * a + c * c, b * b + d * d), (a * b + c * d,)
+    return all(abs(v - 1.0) <= 1e-9 for v in diag) and all(abs(v) <= 1e-9 for v in off)
+
+
+def _angle(R, ref: np.ndarray) -> float:
+    """The angle [rad] of the rotation ``refᵀ R`` (D = 2 or 3: ``tr = (D - 2) + 2 cos θ``); ``R`` an array or its
+    entries row-major."""
+    D = ref.shape[0]
+    flat = R.ravel().tolist() if isinstance(R, np.ndarray) else R
+    tr = sum(a * b for a, b in zip(flat, ref.ravel().tolist(), strict=True))
     return math.acos(min(1.0, max(-1.0, (tr - (D - 2)) / 2.0)))
 
 
@@ -98,8 +115,12 @@ class FrameRelation:
             rotation from the training one and its spread [rad], and whether either departure is
             beyond what training showed (module docstring).
         """
-        off, R = _relative(frames[self.first], frames[self.second])
-        d_off = math.dist(off.tolist(), self.offset.tolist())
+        return self._departure(*_relative(frames[self.first], frames[self.second]))
+
+    def _departure(self, off, R) -> dict:
+        """:meth:`departure` from the new pair's relative offset and orthogonal part (:func:`_relative`; arrays, or
+        lists of their entries, ``R`` row-major)."""
+        d_off = math.dist(off.tolist() if isinstance(off, np.ndarray) else off, self.offset.tolist())
         d_turn = _angle(R, self.rotation)
         unseen = ((d_off > UNSEEN_FACTOR * self.offset_spread and d_off >= UNSEEN_MIN_M)
                   or (d_turn > UNSEEN_FACTOR * self.turn_spread and d_turn >= UNSEEN_MIN_RAD))
@@ -107,9 +128,33 @@ class FrameRelation:
                 "turn_rad": d_turn, "train_turn_spread_rad": self.turn_spread, "unseen": bool(unseen)}
 
 
+def departures(relations: Sequence[FrameRelation], frames: Mapping[str, Frame]) -> list[dict]:
+    """:meth:`FrameRelation.departure` of every relation (the same numbers: the relative poses of all pairs by one
+    stacked solve, each matrix solved as alone)."""
+    if not relations:
+        return []
+    D = frames[relations[0].first].A.shape[0]
+    firsts = np.array([frames[r.first].A for r in relations])
+    rhs = np.empty((len(relations), D, D + 1))
+    for k, r in enumerate(relations):
+        second = frames[r.second]
+        rhs[k, :, :D] = second.A
+        rhs[k, :, D] = second.b - frames[r.first].b
+    X = np.linalg.solve(firsts, rhs)
+    out = []
+    for k, r in enumerate(relations):
+        rows = X[k].tolist()
+        M = [row[:D] for row in rows]
+        if _orthogonal(M):  # the relative rotation itself (the tasks' rotation frames): on Python floats
+            out.append(r._departure([row[D] for row in rows], [v for row in M for v in row]))
+        else:
+            out.append(r._departure(*_polar(X[k], D)))
+    return out
+
+
 def frame_relations(names: Sequence[str], frames: Sequence[Mapping[str, Frame]]) -> tuple[FrameRelation, ...]:
     """:class:`FrameRelation` of every pair of the frames ``names`` over the demonstrations' ``frames``."""
     return tuple(FrameRelation.of(a, b, frames) for a, b in itertools.combinations(names, 2))
 
 
-__all__ = ["UNSEEN_FACTOR", "UNSEEN_MIN_M", "UNSEEN_MIN_RAD", "FrameRelation", "frame_relations"]
+__all__ = ["UNSEEN_FACTOR", "UNSEEN_MIN_M", "UNSEEN_MIN_RAD", "FrameRelation", "departures", "frame_relations"]

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
 
-from tpinfer._validate import as_float_array, require_finite, require_moderate
+from tpinfer._validate import MAX_MAGNITUDE, as_float_array, require_finite, require_moderate
 from tpinfer.errors import NotARotationError, ParameterError, ShapeError, SingularFrameError
 
 #: Condition number above which ``A`` is treated as singular.
@@ -41,16 +42,19 @@ class Frame:
                 f"Frame: b must have shape ({A.shape[0]},) to match A {A.shape}, "
                 f"got shape {np.shape(self.b)}"
             )
-        require_finite(A, "Frame.A")
-        require_finite(b, "Frame.b")
-        require_moderate(A, "Frame.A")
-        require_moderate(b, "Frame.b")
-        cond = np.linalg.cond(A)
-        if not np.isfinite(cond) or cond > MAX_CONDITION:
-            raise SingularFrameError(
-                f"Frame: A is singular or near-singular (condition number {cond:.3g}); "
-                "pass an invertible matrix"
-            )
+        rows = A.tolist()  # the checks of a 2 x 2 or 3 x 3 matrix on Python floats: numpy calls cost more here
+        if not all(abs(v) <= MAX_MAGNITUDE for v in (*itertools.chain.from_iterable(rows), *b.tolist())):
+            require_finite(A, "Frame.A")  # NaN, inf or a huge value: say which (NaN fails the test above too)
+            require_finite(b, "Frame.b")
+            require_moderate(A, "Frame.A")
+            require_moderate(b, "Frame.b")
+        if not _scaled_orthogonal(rows):  # a rotation, mirror or scaled one has condition number 1: no SVD needed
+            cond = np.linalg.cond(A)
+            if not np.isfinite(cond) or cond > MAX_CONDITION:
+                raise SingularFrameError(
+                    f"Frame: A is singular or near-singular (condition number {cond:.3g}); "
+                    "pass an invertible matrix"
+                )
         A.setflags(write=False)
         b.setflags(write=False)
         object.__setattr__(self, "A", A)
@@ -79,11 +83,14 @@ class Frame:
         return cls(A, b)
 
     def is_rotation(self, tol: float = ROTATION_TOL) -> bool:
-        """True when ``A`` is orthonormal with determinant +1 (within ``tol``)."""
+        """True when ``A`` is orthonormal with determinant +1 (within ``tol``; at the default, computed once)."""
+        if tol == ROTATION_TOL and "_rotation" in self.__dict__:
+            return self.__dict__["_rotation"]
         eye = np.eye(self.dim)
-        return bool(
-            np.abs(self.A.T @ self.A - eye).max() <= tol and abs(np.linalg.det(self.A) - 1.0) <= tol
-        )
+        out = bool(np.abs(self.A.T @ self.A - eye).max() <= tol and abs(np.linalg.det(self.A) - 1.0) <= tol)
+        if tol == ROTATION_TOL:
+            object.__setattr__(self, "_rotation", out)  # A is read-only: the answer cannot change
+        return out
 
     def require_rotation(self, name: str = "frame", tol: float = ROTATION_TOL) -> Frame:
         """Return ``self`` if ``A`` is a rotation, else raise :class:`NotARotationError`."""
@@ -143,6 +150,21 @@ class Frame:
 
     def __repr__(self) -> str:
         return f"Frame(A={np.array2string(self.A, precision=4)}, b={np.array2string(self.b, precision=4)})"
+
+
+def _scaled_orthogonal(rows: list[list[float]]) -> bool:
+    """Whether the 2 x 2 or 3 x 3 matrix of ``rows`` is a scaled orthogonal one, ``AᵀA = s² I`` to a relative 1e-12
+    (then its condition number is 1), written out on Python floats."""
+    if len(rows) == 3:
+        (a, b, c), (d, e, f), (g, h, i) = rows
+        diag = (a * a + d * d + g * g, b * b + e * e + h * h, c * c + f * f + i * i)
+        off = (a * b + d * e + g * h, a * c + d * f + g * i, b * c + e * f + h * i)
+    else:
+        (a, b), (c, d) = rows
+        diag, off = (a * a + c * c, b * b + d * d), (a * b + c * d,)
+    s2 = sum(diag) / len(diag)
+    tol = 1e-12 * s2
+    return s2 > 0.0 and all(abs(v - s2) <= tol for v in diag) and all(abs(v) <= tol for v in off)
 
 
 def _dim(dim, who: str) -> int:

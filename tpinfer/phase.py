@@ -88,8 +88,18 @@ VELOCITY_WEIGHT_S = 1.0
 
 
 def _with_velocity(points: np.ndarray, dt: float, weight: float) -> np.ndarray:
-    """(n, 2D) positions and ``weight``-scaled velocities (central differences, in [m/s])."""
-    return np.hstack([points, weight * np.gradient(points, dt, axis=0)])
+    """(n, 2D) positions and ``weight``-scaled velocities (central differences, in [m/s]: ``numpy.gradient``'s
+    numbers for a uniform spacing, first-order at the ends, written out)."""
+    n, D = points.shape
+    out = np.empty((n, 2 * D))
+    out[:, :D] = points
+    vel = out[:, D:]
+    np.subtract(points[2:], points[:-2], out=vel[1:-1])
+    vel[1:-1] /= 2.0 * dt
+    vel[0] = (points[1] - points[0]) / dt
+    vel[-1] = (points[-1] - points[-2]) / dt
+    vel *= weight
+    return out
 
 
 def dtw_prefix_costs_with_velocity(partial: np.ndarray, reference: np.ndarray, partial_dt: float,
@@ -107,6 +117,11 @@ def dtw_prefix_costs_with_velocity(partial: np.ndarray, reference: np.ndarray, p
     partial, reference = _checked_pair(partial, reference)
     if not (np.isfinite(partial_dt) and partial_dt > 0 and np.isfinite(reference_dt) and reference_dt > 0):
         raise ShapeError(f"phase estimation: sample periods must be > 0 s, got {partial_dt}, {reference_dt}")
+    if kernels.compiled is not None:  # the velocities too in C (the same central differences)
+        out = np.empty(reference.shape[0])
+        kernels.compiled.dtw_last_row(np.ascontiguousarray(partial), np.ascontiguousarray(reference), partial.shape[1],
+                                      out, float(partial_dt), float(reference_dt), float(weight))
+        return np.sqrt(out, out=out)
     return _last_row(_with_velocity(partial, partial_dt, weight), _with_velocity(reference, reference_dt, weight))
 
 
@@ -143,6 +158,23 @@ def estimate_phase_with(partial: np.ndarray, reference: np.ndarray, sample_dt: f
     return max(int(np.argmin(costs)), 1) / (T - 1)
 
 
+def phase_estimate(partial: np.ndarray, reference: np.ndarray, sample_dt: float | None, duration: float | None
+                   ) -> float:
+    """:func:`estimate_phase_with` of inputs already checked (finite float64 (n, D) and (T, D), n, T >= 2, the
+    period and duration > 0 or None): a model's own reference, an observation it checked. The same number."""
+    if kernels.compiled is None:
+        return estimate_phase_with(partial, reference, sample_dt, duration)
+    T = reference.shape[0]
+    out = np.empty(T)
+    if sample_dt is None or duration is None:
+        kernels.compiled.dtw_last_row(np.ascontiguousarray(partial), np.ascontiguousarray(reference), partial.shape[1],
+                                      out)
+    else:
+        kernels.compiled.dtw_last_row(np.ascontiguousarray(partial), np.ascontiguousarray(reference), partial.shape[1],
+                                      out, float(sample_dt), float(duration / (T - 1)), VELOCITY_WEIGHT_S)
+    return max(int(np.argmin(np.sqrt(out, out=out))), 1) / (T - 1)  # the roots' argmin, ties as they fall
+
+
 def partial_observation(human, phase, sample_dt, reference: np.ndarray, duration: float | None, who: str
                         ) -> tuple[np.ndarray, float | None, float, bool]:
     """The checked first part of a movement given to a model's ``predict(..., phase=...)``.
@@ -161,7 +193,7 @@ def partial_observation(human, phase, sample_dt, reference: np.ndarray, duration
     if isinstance(phase, str):
         if phase != "auto":
             raise ParameterError(f"{who}: phase must be None, 'auto' or a number in (0, 1], got {phase!r}")
-        return y, dt, estimate_phase_with(y, reference, dt, duration), True
+        return y, dt, phase_estimate(y, reference, dt, duration), True
     frac = positive_number(phase, "phase", who)
     if frac > 1.0:
         raise ParameterError(f"{who}: phase must lie in (0, 1], got {phase!r}")
@@ -169,4 +201,4 @@ def partial_observation(human, phase, sample_dt, reference: np.ndarray, duration
 
 
 __all__ = ["VELOCITY_WEIGHT_S", "dtw_prefix_costs", "dtw_prefix_costs_with_velocity", "estimate_phase",
-           "estimate_phase_with", "partial_observation", "prefix_steps"]
+           "estimate_phase_with", "partial_observation", "phase_estimate", "prefix_steps"]

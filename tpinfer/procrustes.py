@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tpinfer import kernels
 from tpinfer._validate import as_float_array, require_finite
 from tpinfer.errors import DegenerateInputError, NonFiniteError, ParameterError, ShapeError
 
@@ -183,7 +184,25 @@ def procrustes_normalized(
             not combined with ``reflection``.
     Shapes, finiteness and the weights are not checked again; degenerate point
     sets and values so large that the moments overflow still raise typed errors.
+
+    A rotation in a plane (about ``axis``, or in 2-D, no mirror) is computed by the compiled kernel when
+    the kernels are (:mod:`tpinfer.kernels`; the same arithmetic to rounding), which leaves every case
+    this function refuses to the code below (it raises).
     """
+    D = X.shape[1]
+    if kernels.compiled is not None and not reflection and (axis is not None or D == 2):
+        out = kernels.compiled.procrustes(np.ascontiguousarray(X), np.ascontiguousarray(Y), np.ascontiguousarray(w), D,
+                                          -1 if axis is None else int(axis), bool(scaling), SPREAD_RTOL, RANK_RTOL)
+        if out is not None:
+            A, b, scale, residual, sv = out
+            return ProcrustesResult(A=np.array(A).reshape(D, D), b=np.array(b), scale=scale, residual=residual,
+                                    singular_values=np.array(sv))
+    return _procrustes_python(X, Y, w, scaling=scaling, reflection=reflection, axis=axis)
+
+
+def _procrustes_python(X: np.ndarray, Y: np.ndarray, w: np.ndarray, *, scaling: bool, reflection: bool,
+                       axis: int | None) -> ProcrustesResult:
+    """:func:`procrustes_normalized` in numpy (the reference of the compiled kernel)."""
     D = X.shape[1]
     mu_x = w @ X
     mu_y = w @ Y
@@ -208,7 +227,12 @@ def procrustes_normalized(
     M = (Yc * w[:, None]).T @ Xc  # Σ w_n ỹ_n x̃_nᵀ, (D, D)
     tol = RANK_RTOL * np.sqrt(var_x * var_y)
     if axis is None:
-        U, S, Vt = np.linalg.svd(M)
+        plane = D == 2 and not reflection  # a 2-D rotation in closed form (the SVD's answer, no LAPACK call)
+        if plane:
+            m = M.tolist()
+            S = plane_singular_values(m[0][0], m[0][1], m[1][0], m[1][1])
+        else:
+            U, S, Vt = np.linalg.svd(M)
         needed = D if reflection else D - 1
         rank = int((S > tol).sum())
         if rank < needed:
@@ -218,8 +242,12 @@ def procrustes_normalized(
                 "give points that span a plane (or a volume with reflection=True), or restrict the rotation "
                 "with planar_axis"
             )
-        A = U @ Vt
-        if not reflection and np.linalg.det(A) < 0:
+        if plane:  # the rotation maximising tr(Aᵀ M): angle atan2(M10 - M01, M00 + M11)
+            theta = math.atan2(m[1][0] - m[0][1], m[0][0] + m[1][1])
+            A = np.array([[math.cos(theta), -math.sin(theta)], [math.sin(theta), math.cos(theta)]])
+        else:
+            A = U @ Vt
+        if not plane and not reflection and np.linalg.det(A) < 0:
             corr = np.ones(D)
             corr[-1] = -1.0  # eq 2.3: flip the axis of the smallest singular value
             A = (U * corr) @ Vt

@@ -85,10 +85,10 @@ import numpy as np
 from dtaidistance import dtw_ndim
 
 from tpinfer import kernels
-from tpinfer.demonstration import resample
+from tpinfer.demonstration import resample_checked
 from tpinfer.errors import ParameterError
 from tpinfer.frames import Frame
-from tpinfer.phase import estimate_phase_with, prefix_steps
+from tpinfer.phase import phase_estimate, prefix_steps
 from tpinfer.procrustes import ProcrustesResult, plane_singular_values
 from tpinfer.retrieval import fuse
 from tpinfer.task_driven import THESIS_REG
@@ -516,10 +516,10 @@ class TPInferenceEM(TPInference):
         if partial is not None:
             m = human.shape[0]
             if partial.estimated:
-                m = prefix_steps(estimate_phase_with(partial.points, reference, partial.sample_dt,
-                                                     self.human_duration_), self.steps_)
+                m = prefix_steps(phase_estimate(partial.points, reference, partial.sample_dt, self.human_duration_),
+                                 self.steps_)
                 info["phase"] = (m - 1) / (self.steps_ - 1)
-            human, reference = resample(partial.points, m), reference[:m]
+            human, reference = resample_checked(partial.points, m), reference[:m]
             info["matched_steps"] = m
         aligned, shift = dtw_align(human, reference, window)
         info["alignment"] = {"max_shift_steps": shift, "window_steps": window}

@@ -18,7 +18,7 @@ from tpinfer.demonstration import (
     Prediction,
     as_demo_list,
     check_demonstrations,
-    resample,
+    resample_checked,
 )
 from tpinfer.errors import (
     DegenerateInputError,
@@ -31,7 +31,7 @@ from tpinfer.errors import (
     TPInferError,
     UnknownFrameError,
 )
-from tpinfer.frame_relations import frame_relations
+from tpinfer.frame_relations import departures, frame_relations
 from tpinfer.frames import Frame
 from tpinfer.held_yaw import check_held_yaw, circular_mean, hold, mean_offsets, relative_yaws
 from tpinfer.params import Params
@@ -941,10 +941,10 @@ class TPInference(Params):
             h = self._check_human(human)
         else:
             partial = self._observe_partial(human, phase, sample_dt)
-            h = resample(partial.points, prefix_steps(partial.phase, self.steps_))
+            h = resample_checked(partial.points, prefix_steps(partial.phase, self.steps_))
         frames, residuals, quality, extra = self._infer(h, known, partial)
         frames = self._robot_frames(frames, known)
-        relations = [rel.departure(frames) for rel in getattr(self, "frame_relations_", ())]
+        relations = departures(getattr(self, "frame_relations_", ()), frames)
         for rel in relations:  # an inferred frame's departure may be the inference's error, not the setup's
             rel["inferred"] = any(n in residuals for n in rel["frames"])
         mean, cov, reconciled = self._retrieve_robot(frames, relations)

@@ -425,19 +425,22 @@ def _yaw_search_python(y: np.ndarray, mean: np.ndarray, prec: np.ndarray, P_o: n
     return YawSearch(best, b[0], float(cost[0]), float(data_cost[0]), W[0], float(tr[0]))
 
 
-def _others(world: list, f: int) -> tuple[np.ndarray, np.ndarray]:
-    """The summed world precision and information of every frame but f (zeros when there is none)."""
+def _others(world: list, f: int, mean: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The summed world precision and information of every frame but f (zeros, of the shapes ``mean`` (m, D) implies,
+    when there is none)."""
     others = [w for g, w in enumerate(world) if g != f]
     if not others:
-        return np.zeros_like(world[f][0]), np.zeros_like(world[f][1])
+        m, D = mean.shape
+        return np.zeros((m, D, D)), np.zeros((m, D))
     return sum(P for P, _ in others), sum(h for _, h in others)
 
 
-def _planar_update(y: np.ndarray, mean: np.ndarray, prec: np.ndarray, world: list, f: int, axis: int,
-                   current: Frame, prior: Prior | None = None) -> tuple[ProcrustesResult, float, float]:
-    """Frame f's yaw and origin by the global search of :func:`_yaw_search`, the others held: its fit, the
-    weight share of the observed steps and the data cost at the result."""
-    P_o, h_o = _others(world, f)
+def _planar_update(y: np.ndarray, mean: np.ndarray, prec: np.ndarray, others: tuple[np.ndarray, np.ndarray],
+                   axis: int, current: Frame, prior: Prior | None = None) -> tuple[ProcrustesResult, float, float]:
+    """A frame's yaw and origin by the global search of :func:`_yaw_search`, the other frames held (``others``:
+    their summed world precision and information, :func:`_others`): its fit, the weight share of the observed
+    steps and the data cost at the result."""
+    P_o, h_o = others
     i, j = [k for k in range(3) if k != axis]
     found = _yaw_search(y, mean, prec, P_o, h_o, axis, math.atan2(current.A[j, i], current.A[i, i]), prior)
     c, s = math.cos(found.theta), math.sin(found.theta)
@@ -477,8 +480,16 @@ def infer_partial_frames(names: Sequence[str], means: np.ndarray, precisions: np
     prior = dict(priors or {})
     idx = {n: i for i, n in enumerate(names)}
     mean, prec = means[:, :m], precisions[:, :m]
-    world = [_world(cur[n].A, cur[n].b, mean[i], prec[i]) for i, n in enumerate(names)]
     planar = axis is not None and not scaling and not reflection
+    if planar and len(unknown) == 1 and max_iter >= 1:  # one frame by the global yaw search, the others held
+        f = idx[unknown[0]]
+        rest = [i for i in range(len(names)) if i != f]
+        others = (world_terms(mean[rest], prec[rest], [(cur[names[i]].A, cur[names[i]].b) for i in rest]) if rest
+                  else _others([], 0, mean[f]))
+        res, share_f, cost = _planar_update(y, mean[f], prec[f], others, axis, cur[unknown[0]], prior.get(unknown[0]))
+        cur[unknown[0]] = Frame(res.A, res.b)
+        return cur, {unknown[0]: res}, PartialTrace(1, True, {unknown[0]: share_f}, cost)
+    world = [_world(cur[n].A, cur[n].b, mean[i], prec[i]) for i, n in enumerate(names)]
     fits: dict[str, ProcrustesResult] = {}
     share: dict[str, float] = {}
     it, converged, cost = 0, False, None  # cost: the data cost of the current frames, once known
@@ -488,15 +499,17 @@ def infer_partial_frames(names: Sequence[str], means: np.ndarray, precisions: np
         for name in unknown:
             f = idx[name]
             if planar:
-                res, share[name], cost = _planar_update(y, mean[f], prec[f], world, f, axis, cur[name], prior.get(name))
+                res, share[name], cost = _planar_update(y, mean[f], prec[f], _others(world, f, mean[f]), axis,
+                                                        cur[name], prior.get(name))
                 trial = _world(res.A, res.b, mean[f], prec[f]) if len(unknown) > 1 else None  # the others' next P_o
             else:
-                res, share[name], trial, cost = _local_step(y, mean[f], prec[f], world, f, cur[name],
-                                                            (scaling, reflection, axis), prior.get(name), cost)
+                res, share[name], trial, cost, new = _local_step(y, mean[f], prec[f], world, f, cur[name],
+                                                                 (scaling, reflection, axis), prior.get(name), cost)
                 if trial is None:
                     fits.setdefault(name, _held_fit(cur[name], res, y.shape[1]))
                     continue  # the re-linearised step would raise the cost: the frame stays where it is
-            new = Frame(res.scale * res.A, res.b)
+            if planar:
+                new = Frame(res.A, res.b)
             moved = moved or _moved(new, cur[name], tol_m, tol_rad)
             cur[name], fits[name] = new, res
             if trial is not None:
@@ -509,20 +522,36 @@ def infer_partial_frames(names: Sequence[str], means: np.ndarray, precisions: np
 
 def _local_step(y: np.ndarray, mean: np.ndarray, prec: np.ndarray, world: list, f: int, current: Frame,
                 setting: tuple[bool, bool, int | None], prior: Prior | None, cost: float | None
-                ) -> tuple[ProcrustesResult, float, tuple | None, float]:
+                ) -> tuple[ProcrustesResult, float, tuple | None, float, Frame | None]:
     """One re-linearised step of frame f (:func:`_update`), taken only where it does not raise the objective
     (:func:`_descends`): (its fit, the weight share, its world terms or None where it is not taken, the data
-    cost of the frames after it). ``cost``: the data cost of the current frames, or None (computed here)."""
+    cost of the frames after it, the new frame or None). ``cost``: the data cost of the current frames, or None
+    (computed here). Compiled for the in-plane design (D = 2, or a planar axis) when the kernels are."""
     scaling, reflection, axis = setting
+    D = y.shape[1]
+    if kernels.compiled is not None and ((D == 2 and axis is None) or (D == 3 and axis is not None)):
+        P_o, h_o = _others(world, f, mean)
+        P_new, h_new = np.empty_like(world[f][0]), np.empty_like(world[f][1])
+        c = np.ascontiguousarray
+        out = kernels.compiled.local_step(
+            c(y), c(mean), c(prec), c(world[f][0]), c(world[f][1]), c(P_o), c(h_o), D,
+            -1 if axis is None else int(axis), bool(scaling), _prior_args(prior), current.A.ravel().tolist(),
+            current.b.tolist(), math.nan if cost is None else float(cost), P_new, h_new)
+        if out is not None:  # else the normal matrix is singular: the least-squares solution below
+            A, b, scale, resid, sv, share, taken, after, before = out
+            res = ProcrustesResult(np.array(A).reshape(D, D), np.array(b), scale, resid, np.array(sv))
+            new = Frame(scale * res.A, res.b)  # checked as the step below checks it (non-finite: a typed error)
+            return (res, share, (P_new, h_new), after, new) if taken else (res, share, None, before, None)
     P_t = sum(P for P, _ in world)
     k = np.linalg.solve(P_t, sum(h for g, (_, h) in enumerate(world) if g != f)[..., None])[..., 0]
     res, share = _update(y, mean, P_t, world[f][0], k, axis, scaling, reflection, prior)
     trial = _world(res.scale * res.A, res.b, mean, prec)
     before = _data_cost(y, world) if cost is None else cost
     after = _data_cost(y, [trial if g == f else w for g, w in enumerate(world)])
-    if not _descends(before, after, current, Frame(res.scale * res.A, res.b), prior, axis):
-        return res, share, None, before
-    return res, share, trial, after
+    new = Frame(res.scale * res.A, res.b)
+    if not _descends(before, after, current, new, prior, axis):
+        return res, share, None, before, None
+    return res, share, trial, after, new
 
 
 def _data_cost(y: np.ndarray, world: list) -> float:
