@@ -234,3 +234,26 @@ def test_local_step_agrees_with_numpy(D, axis, scaling, monkeypatch):
         if trial is not None:
             np.testing.assert_allclose(trial[0], trial0[0], rtol=1e-10, atol=1e-10 * np.abs(trial0[0]).max())
             np.testing.assert_allclose(trial[1], trial0[1], rtol=1e-10, atol=1e-10 * np.abs(trial0[1]).max())
+
+
+@pytest.mark.parametrize("D", [2, 3])
+@pytest.mark.parametrize("half_turn", [False, True])
+def test_reconciled_frames_agree_with_numpy(D, half_turn, monkeypatch):
+    from tpinfer.frame_relations import FrameRelation  # noqa: PLC0415
+
+    rng = np.random.default_rng(D + 2 * half_turn)
+    T = 60
+    train = [{"a": Frame(rotation(rng, D), rng.normal(size=D)), "b": None} for _ in range(5)]
+    for fr in train:  # b sits at one pose relative to a (up to a little noise)
+        fr["b"] = fr["a"].compose(Frame(rotation(np.random.default_rng(9), D), np.ones(D) * 0.3))
+    rel = FrameRelation.of("a", "b", train)
+    turn = np.pi if half_turn else 0.7  # a new b turned from where a implies it (by half a turn: the scipy path)
+    extra = Frame.from_yaw(turn, np.zeros(D), dim=D)
+    frames = {"a": Frame(rotation(rng, D), rng.normal(size=D))}
+    frames["b"] = frames["a"].compose(Frame(rel.rotation, rel.offset)).compose(extra)
+    alpha = {("a", "b"): np.clip(np.linspace(-0.2, 1.2, T), 0.0, 1.0)}
+    A, b = rec.reconciled_frames(("a", "b"), frames, (rel,), [("a", "b")], alpha)
+    python(monkeypatch)
+    A0, b0 = rec.reconciled_frames(("a", "b"), frames, (rel,), [("a", "b")], alpha)
+    np.testing.assert_allclose(A, A0, atol=1e-12)
+    np.testing.assert_allclose(b, b0, atol=1e-12)

@@ -1204,6 +1204,101 @@ static PyObject *k_procrustes(PyObject *self, PyObject *args) {
     return Py_BuildValue("NNdd(dd)", tuple_of(A, D * D), tuple_of(b, D), scale, res, sv[0], sv[1]);
 }
 
+/* ---- a pair of frames reconciled step by step (tpinfer.reconcile.reconciled_frames, _toward, _turn) ---- */
+
+/* reconcile._turn of one step: the rotation `delta` (D x D) scaled in angle by w, into out; 0 at a half turn (the
+ * caller leaves the pair to the Python code, which takes the axis from the symmetric part there) */
+static int turn_step(const double *d, double w, int D, double *out) {
+    if (D == 2) {
+        double ang = atan2(d[2], d[0]) * w, c = cos(ang), s = sin(ang);
+        out[0] = c; out[1] = -s; out[2] = s; out[3] = c;
+        return 1;
+    }
+    double k0 = 0.5 * (d[7] - d[5]), k1 = 0.5 * (d[2] - d[6]), k2 = 0.5 * (d[3] - d[1]);
+    double ang = atan2(sqrt(k0 * k0 + k1 * k1 + k2 * k2), 0.5 * ((d[0] + d[4] + d[8]) - 1.0));
+    double x0 = 0.0, x1 = 0.0, x2 = 0.0;
+    if (ang > 1e-12) {
+        if (ang > M_PI - 1e-6) return 0;
+        double sn = sin(ang);
+        x0 = k0 / sn; x1 = k1 / sn; x2 = k2 / sn;
+    }
+    double a = ang * w, sa = sin(a), ca = 1.0 - cos(a);
+    double K[9] = {0.0, -x2, x1, x2, 0.0, -x0, -x1, x0, 0.0}, KK[9];
+    mm(K, K, 3, KK);
+    for (int e = 0; e < 9; e++) out[e] = ((e % 4 == 0) ? 1.0 : 0.0) + sa * K[e] + ca * KK[e];
+    return 1;
+}
+
+/* reconcile._toward of one step: (A, b) moved toward (At, bt) by w, into (Ao, bo); 0 at a half turn */
+static int toward_step(const double *A, const double *b, const double *At, const double *bt, double w, int D,
+                       double *Ao, double *bo) {
+    double AT[9], delta[9], Rw[9];
+    for (int r = 0; r < D; r++)
+        for (int c = 0; c < D; c++) AT[D * r + c] = A[D * c + r];
+    mm(At, AT, D, delta);
+    if (!turn_step(delta, w, D, Rw)) return 0;
+    mm(Rw, A, D, Ao);
+    for (int k = 0; k < D; k++) bo[k] = b[k] + w * (bt[k] - b[k]);
+    return 1;
+}
+
+static const char reconcile_doc[] =
+    "reconcile(A_i, b_i, A_j, b_j, R, off, alpha, D, out_Ai, out_bi, out_Aj, out_bj)\n"
+    "--\n\n"
+    "tpinfer.reconcile.reconciled_frames for one pair (first i, second j): per step t the first frame moved toward\n"
+    "the pose the second implies through the training relation (R, off) by alpha_t, the second toward the pose the\n"
+    "first implies by 1 - alpha_t. A_i, A_j (T, D, D), b_i, b_j (T, D), R (D, D), off (D,), alpha (T,). Writes the\n"
+    "outputs and returns True, or returns False (outputs undefined) where a step turns by half a turn.";
+
+static PyObject *k_reconcile(PyObject *self, PyObject *args) {
+    (void)self;
+    PyObject *oAi, *obi, *oAj, *obj, *oR, *ooff, *oal, *o1, *o2, *o3, *o4;
+    int D;
+    if (!PyArg_ParseTuple(args, "OOOOOOOiOOOO", &oAi, &obi, &oAj, &obj, &oR, &ooff, &oal, &D, &o1, &o2, &o3, &o4))
+        return NULL;
+    if (D != 2 && D != 3) {
+        PyErr_SetString(PyExc_ValueError, "em_kernel.reconcile: D must be 2 or 3");
+        return NULL;
+    }
+    Bufs bs = {.n = 0};
+    Py_ssize_t T;
+    const double *al = take(&bs, oal, -1, &T, 0, "reconcile", "alpha"), *Ai = NULL, *bi = NULL, *Aj = NULL;
+    const double *bj = NULL, *R = NULL, *off = NULL;
+    double *Ai2 = NULL, *bi2 = NULL, *Aj2 = NULL, *bj2 = NULL;
+    int DD = D * D, ok = 1;
+    if (!al || !(Ai = take(&bs, oAi, T * DD, NULL, 0, "reconcile", "A_i")) || !(bi = take(&bs, obi, T * D, NULL, 0,
+                                                                                          "reconcile", "b_i"))
+        || !(Aj = take(&bs, oAj, T * DD, NULL, 0, "reconcile", "A_j"))
+        || !(bj = take(&bs, obj, T * D, NULL, 0, "reconcile", "b_j"))
+        || !(R = take(&bs, oR, DD, NULL, 0, "reconcile", "R")) || !(off = take(&bs, ooff, D, NULL, 0, "reconcile", "off"))
+        || !(Ai2 = take(&bs, o1, T * DD, NULL, 1, "reconcile", "out_Ai"))
+        || !(bi2 = take(&bs, o2, T * D, NULL, 1, "reconcile", "out_bi"))
+        || !(Aj2 = take(&bs, o3, T * DD, NULL, 1, "reconcile", "out_Aj"))
+        || !(bj2 = take(&bs, o4, T * D, NULL, 1, "reconcile", "out_bj"))) {
+        release_all(&bs);
+        return NULL;
+    }
+    Py_BEGIN_ALLOW_THREADS
+    double RT[9];
+    for (int r = 0; r < D; r++)
+        for (int c = 0; c < D; c++) RT[D * r + c] = R[D * c + r];
+    for (Py_ssize_t t = 0; t < T && ok; t++) {
+        const double *ai = Ai + t * DD, *aj = Aj + t * DD, *pi = bi + t * D, *pj = bj + t * D;
+        double Ais[9], Ajs[9], bis[3], bjs[3], v[3];
+        mm(aj, RT, D, Ais); /* the first frame as the second implies it: a* = b o rel^-1 */
+        mv(Ais, off, D, v);
+        for (int k = 0; k < D; k++) bis[k] = pj[k] - v[k];
+        mm(ai, R, D, Ajs); /* the second as the first implies it: b* = a o rel */
+        mv(ai, off, D, v);
+        for (int k = 0; k < D; k++) bjs[k] = pi[k] + v[k];
+        ok = toward_step(ai, pi, Ais, bis, al[t], D, Ai2 + t * DD, bi2 + t * D)
+             && toward_step(aj, pj, Ajs, bjs, 1.0 - al[t], D, Aj2 + t * DD, bj2 + t * D);
+    }
+    Py_END_ALLOW_THREADS
+    release_all(&bs);
+    return PyBool_FromLong(ok);
+}
+
 /* ---- open-end DTW (tpinfer.phase.dtw_prefix_costs) ---- */
 
 static const char dtw_doc[] =
@@ -1522,6 +1617,7 @@ static PyMethodDef methods[] = {
     {"align", k_align, METH_VARARGS, align_doc},
     {"local_step", k_local_step, METH_VARARGS, local_step_doc},
     {"procrustes", k_procrustes, METH_VARARGS, procrustes_doc},
+    {"reconcile", k_reconcile, METH_VARARGS, reconcile_doc},
     {"planar", em_planar, METH_VARARGS, planar_doc},
     {NULL, NULL, 0, NULL},
 };

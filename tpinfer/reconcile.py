@@ -51,6 +51,9 @@ from tpinfer.retrieval import product_gaussian
 SHARPNESS = 4.0
 #: The standard deviation of the authority's smoothing over the steps (of T = 200), in steps.
 SMOOTH_STEPS = 4.0
+#: The least factor a deferring frame's precisions keep (:func:`deferred_precisions`): the product stays
+#: defined where every frame has deferred to another.
+MIN_WEIGHT = 1e-9
 
 
 def authority(relation: FrameRelation, prec_first: np.ndarray, prec_second: np.ndarray) -> np.ndarray:
@@ -127,6 +130,13 @@ def reconciled_frames(names: Sequence[str], frames: Mapping[str, Frame], relatio
         i, j = idx[rel.first], idx[rel.second]
         alpha = authorities[(rel.first, rel.second)]
         R, off = rel.rotation, rel.offset
+        if kernels.compiled is not None and A.shape[-1] in (2, 3):  # the same steps compiled (tpinfer.kernels)
+            out = (np.empty(A[i].shape), np.empty(b[i].shape), np.empty(A[j].shape), np.empty(b[j].shape))
+            c = np.ascontiguousarray
+            if kernels.compiled.reconcile(c(A[i]), c(b[i]), c(A[j]), c(b[j]), c(R), c(off), c(alpha), A.shape[-1],
+                                          *out):
+                A[i], b[i], A[j], b[j] = out
+                continue  # else a step turns by half a turn: the code below
         A_i_star = A[j] @ R.T  # the first frame as the second implies it: a* = b ∘ rel⁻¹
         b_i_star = b[j] - A_i_star @ off
         A_j_star = A[i] @ R  # the second as the first implies it: b* = a ∘ rel
@@ -154,4 +164,24 @@ def retrieve_per_step(means: np.ndarray, precisions: np.ndarray, A: np.ndarray, 
     return product_gaussian(prec.sum(axis=0), np.einsum("ftij,ftj->ti", prec, mu))
 
 
-__all__ = ["SHARPNESS", "SMOOTH_STEPS", "authority", "reconciled_frames", "relation_authorities", "retrieve_per_step"]
+def deferred_precisions(names: Sequence[str], precisions: np.ndarray, pairs: Sequence[tuple[str, str]],
+                        authorities: Mapping[tuple[str, str], np.ndarray]) -> np.ndarray:
+    """The robot model's local precisions (F, T, D, D) with the less sure frame of each unseen pair deferring to
+    the surer one: at step t the first frame's precisions scaled by ``1 - α_t`` and the second's by ``α_t``
+    (α the second's :func:`authority`); a frame in several pairs takes every factor.
+
+    Where one frame has the authority the other drops out of the product (eq 3.5-3.6) and nothing is
+    moved: the known frames stay where they are (the robot's seat, its cup), and the product of the
+    frames of a pair whose authority is shared (α = 1/2) lands where the plain product does.
+    """
+    idx = {n: i for i, n in enumerate(names)}
+    weight = np.ones(precisions.shape[:2])
+    for first, second in pairs:
+        alpha = authorities[(first, second)]
+        weight[idx[first]] *= 1.0 - alpha
+        weight[idx[second]] *= alpha
+    return precisions * np.maximum(weight, MIN_WEIGHT)[..., None, None]
+
+
+__all__ = ["SHARPNESS", "SMOOTH_STEPS", "authority", "deferred_precisions", "reconciled_frames",
+           "relation_authorities", "retrieve_per_step"]

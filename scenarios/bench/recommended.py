@@ -14,7 +14,9 @@ model), ``recommended_partial_predict_ms`` (the first 70 % of the human movement
 online episode observes it, ``phase="auto"`` and ``sample_dt``), ``recommended_predict_2d_ms`` (the preset's
 estimator with its settings but the planar axis, on 2-D data, :func:`demos_2d`); ``recommended_predict_ms_<task>``
 and ``recommended_partial_predict_ms_<task>`` of Cuppile and Drink (the match, the cup's yaw held);
-``recommended_frame_fit_likelihood`` (1: the Tower model's estimator is the likelihood);
+``recommended_predict_ms_reconciled_<task>`` (Tower, Cuppile: Test 3 of position 1, whose robot's cup stands where
+no training layout had it, so that the robot model's unseen pairs are reconciled; ``recommended_reconciled_<task>``
+1 where they were); ``recommended_frame_fit_likelihood`` (1: the Tower model's estimator is the likelihood);
 ``recommended_kernels_compiled`` (0: built without a C compiler, :mod:`tpinfer.kernels`). BLAS is pinned to
 one thread (threadpoolctl).
 """
@@ -36,6 +38,8 @@ from tpinfer import Demonstration, Frame, kernels
 
 #: The episode whose data the bench uses (Test 2 and Test 3 of it), and the fraction of the movement observed.
 SEED, POSITION, DEMO, OBSERVED = 0, 2, 1, 0.7
+#: The Test 3 position whose robot's cup no training layout had where it stands (the reconciled predictions).
+RECONCILED_POSITION = 1
 
 
 def training_sets(task_name: str = "tower") -> tuple[object, dict[str, tuple[list[Demonstration], Demonstration]]]:
@@ -92,6 +96,16 @@ def predict_calls(task_name: str) -> tuple[Callable[[], object], Callable[[], ob
             lambda: model.predict(prefix, known, phase="auto", sample_dt=dt), model)
 
 
+def reconciled_call(task_name: str) -> tuple[Callable[[], object], bool]:
+    """(predict, whether it reconciles) of Test 3's model on position 1 (:data:`RECONCILED_POSITION`), whose robot's
+    cup stands where no training layout had it: the robot model's unseen pairs reconciled (``unseen_relations``)."""
+    task = get_task(task_name)
+    train, test = episode_split(task, RECONCILED_POSITION, DEMO, "test3", SEED)
+    model = make_method("tp-auto-rec", task).model.fit(train)
+    known = known_frames(task, test)
+    return (lambda: model.predict(test.human, known)), bool(model.predict(test.human, known).info.get("reconciled"))
+
+
 def predict_2d_call() -> Callable[[], object]:
     """Predict of the preset's estimator on 2-D data (its settings but ``planar_axis``, which has no meaning in 2-D)."""
     preset = make_method("tp-auto-rec").model
@@ -126,8 +140,12 @@ def bench_recommended(quick: bool = False) -> dict[str, float]:
             full, partial, _ = predict_calls(name)
             out[f"recommended_predict_ms_{name}"] = median_ms(full, repeats=reps)
             out[f"recommended_partial_predict_ms_{name}"] = median_ms(partial, repeats=reps)
+        for name in ("tower", "cuppile"):
+            call, reconciled = reconciled_call(name)
+            out[f"recommended_predict_ms_reconciled_{name}"] = median_ms(call, repeats=reps)
+            out[f"recommended_reconciled_{name}"] = float(reconciled)
     out["recommended_kernels_compiled"] = float(kernels.available())
     return out
 
 
-__all__ = ["bench_recommended", "demos_2d", "predict_2d_call", "predict_calls", "training_sets"]
+__all__ = ["bench_recommended", "demos_2d", "predict_2d_call", "predict_calls", "reconciled_call", "training_sets"]

@@ -15,6 +15,7 @@ from collections.abc import Callable
 PARTS: tuple[tuple[str, str], ...] = (
     ("scenarios.bench.core", "bench_core"),
     ("scenarios.bench.methods", "bench_methods"),
+    ("scenarios.bench.recommended", "bench_recommended"),
     ("scenarios.bench.sim", "bench_sim"),
 )
 
