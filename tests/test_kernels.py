@@ -257,3 +257,22 @@ def test_reconciled_frames_agree_with_numpy(D, half_turn, monkeypatch):
     A0, b0 = rec.reconciled_frames(("a", "b"), frames, (rel,), [("a", "b")], alpha)
     np.testing.assert_allclose(A, A0, atol=1e-12)
     np.testing.assert_allclose(b, b0, atol=1e-12)
+
+
+@pytest.mark.parametrize("D", [2, 3])
+def test_departures_agree_with_numpy(D):
+    from tpinfer.frame_relations import FrameRelation, departures  # noqa: PLC0415
+
+    rng = np.random.default_rng(20 + D)
+    names = ("a", "b", "c")
+    train = [{n: Frame(rotation(rng, D), rng.normal(size=D)) for n in names} for _ in range(6)]
+    rels = [FrameRelation.of(x, y, train) for x, y in (("a", "b"), ("a", "c"), ("b", "c"))]
+    for scaled in (False, True):  # a scaled frame: its relative pose is not orthogonal, the Python code takes it
+        frames = {n: Frame(rotation(rng, D) * (1.5 if scaled and n == "c" else 1.0), rng.normal(size=D))
+                  for n in names}
+        got = departures(rels, frames)
+        want = [r.departure(frames) for r in rels]
+        for g, w in zip(got, want, strict=True):
+            assert g["unseen"] == w["unseen"] and g["frames"] == w["frames"]
+            assert g["offset_m"] == pytest.approx(w["offset_m"], rel=1e-12, abs=1e-15)
+            assert g["turn_rad"] == pytest.approx(w["turn_rad"], rel=1e-9, abs=1e-9)

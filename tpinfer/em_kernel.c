@@ -1,11 +1,24 @@
-/* The EM re-weighting loop of tpinfer.tp_em.em_match for planar frames (D = 3, a rotation about one
- * axis), compiled: the same iterations, in the same order, as the Python loop of tp_em.py, which
- * stays the reference (tests/test_em_kernel.py checks the two agree to rounding).
+/* The compiled kernels of tpinfer (tpinfer.kernels): the hot loops of the recommended method's fit and predict,
+ * each the same arithmetic, in the same order where it matters, as a Python function that stays the reference
+ * (tests/test_em_kernel.py and tests/test_kernels.py check every one against it to rounding):
  *
- * Why C: the loop is about 10 iterations of a dozen numpy calls on 200-row arrays; at these sizes
- * each call costs 1-2 us of overhead, which made the loop half of tp-em's predict time.
+ *   planar, em_prepare   the EM re-weighting loop of tpinfer.tp_em.em_match for planar frames and its inputs;
+ *   world, product       the frames' world precisions and informations summed, and their product of Gaussians
+ *                        (tpinfer.retrieval, tpinfer.reconcile.retrieve_per_step, tpinfer.tp_partial._world);
+ *   yaw_search, yaw_costs  the planar likelihood's global yaw search and its cost curve (tpinfer.tp_partial);
+ *   local_step           the likelihood's re-linearised step of the in-plane design (tpinfer.tp_partial._local_step);
+ *   procrustes           weighted Procrustes of a rotation in a plane (tpinfer.procrustes.procrustes_normalized);
+ *   reconcile            a pair of frames reconciled step by step (tpinfer.reconcile.reconciled_frames);
+ *   departures           how far pairs of frames depart from training (tpinfer.frame_relations.departures);
+ *   dtw_last_row         open-end DTW's last row, velocities optional (tpinfer.phase; dtaidistance's numbers);
+ *   align                the DTW alignment's means (tpinfer.tp_em.dtw_align).
  *
- * Notation as in tp_em.py: source X (T, 3), target Y (T, 3), c_t = T w_t, x0 = w X, y0 = w Y,
+ * Why C: at the sizes of one prediction (200 steps, 3 x 3 matrices) numpy spends most of its time on per-call
+ * overhead (1-5 us a call); a prediction was some hundred such calls, a fit some ten thousand. Where a Python
+ * function raises (degenerate input) or takes a rare branch (a singular normal matrix, a half turn), the kernel
+ * says so and the Python code runs. No FMA is used, so the numbers do not depend on the CPU's vector width.
+ *
+ * The EM loop, notation as in tp_em.py: source X (T, 3), target Y (T, 3), c_t = T w_t, x0 = w X, y0 = w Y,
  * a fit y ~ s A x + b; E-step (module docstring of tp_em.py):
  *   log_in_t = -c_t ||e_t||^2 / (2 kappa) + (D/2) log c_t,   const = log pi - (D/2) log(2 pi kappa),
  *   tot_t = logaddexp(log_in_t, log(1 - pi) + log_u - const),  r_t = exp(log_in_t - tot_t),
@@ -18,6 +31,7 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
+#include <float.h>
 #include <string.h>
 
 #define NF 17 /* c-weighted moments: Yc Xc^T (9), Xc (3), Yc (3), ||Xc||^2, 1 */
@@ -1209,6 +1223,10 @@ static PyObject *k_procrustes(PyObject *self, PyObject *args) {
 /* reconcile._turn of one step: the rotation `delta` (D x D) scaled in angle by w, into out; 0 at a half turn (the
  * caller leaves the pair to the Python code, which takes the axis from the symmetric part there) */
 static int turn_step(const double *d, double w, int D, double *out) {
+    if (w == 0.0 && D == 2) { /* a zero turn: the identity, as the formulas below give it exactly */
+        out[0] = 1.0; out[1] = 0.0; out[2] = 0.0; out[3] = 1.0;
+        return 1;
+    }
     if (D == 2) {
         double ang = atan2(d[2], d[0]) * w, c = cos(ang), s = sin(ang);
         out[0] = c; out[1] = -s; out[2] = s; out[3] = c;
@@ -1217,8 +1235,12 @@ static int turn_step(const double *d, double w, int D, double *out) {
     double k0 = 0.5 * (d[7] - d[5]), k1 = 0.5 * (d[2] - d[6]), k2 = 0.5 * (d[3] - d[1]);
     double ang = atan2(sqrt(k0 * k0 + k1 * k1 + k2 * k2), 0.5 * ((d[0] + d[4] + d[8]) - 1.0));
     double x0 = 0.0, x1 = 0.0, x2 = 0.0;
+    if (ang > 1e-12 && ang > M_PI - 1e-6) return 0; /* a half turn, whatever the weight (reconcile._turn checks all) */
+    if (w == 0.0) { /* a zero turn: the identity, as the formulas below give it exactly */
+        for (int e = 0; e < 9; e++) out[e] = (e % 4 == 0) ? 1.0 : 0.0;
+        return 1;
+    }
     if (ang > 1e-12) {
-        if (ang > M_PI - 1e-6) return 0;
         double sn = sin(ang);
         x0 = k0 / sn; x1 = k1 / sn; x2 = k2 / sn;
     }
@@ -1297,6 +1319,65 @@ static PyObject *k_reconcile(PyObject *self, PyObject *args) {
     Py_END_ALLOW_THREADS
     release_all(&bs);
     return PyBool_FromLong(ok);
+}
+
+/* ---- how far pairs of frames depart from their training relation (tpinfer.frame_relations.departures) ---- */
+
+static const char departures_doc[] =
+    "departures(A1, b1, A2, b2, offset, rotation, D, d_off, d_turn, orthogonal)\n"
+    "--\n\n"
+    "tpinfer.frame_relations.FrameRelation.departure of P pairs: the second frame's origin in the first's\n"
+    "coordinates, A1^-1 (b2 - b1), and A1^-1 A2, against the training relation's offset (P, D) and rotation\n"
+    "(P, D, D): d_off (P,) the distance of the offsets, d_turn (P,) the angle of rotation^T A1^-1 A2 [rad],\n"
+    "orthogonal (P,) 1 where A1^-1 A2 is orthogonal to 1e-9 (else the angle is left to the Python code, which\n"
+    "takes the polar factor). A1, A2 (P, D, D), b1, b2 (P, D); D = 2, 3.";
+
+static PyObject *k_departures(PyObject *self, PyObject *args) {
+    (void)self;
+    PyObject *oA1, *ob1, *oA2, *ob2, *ooff, *orot, *o1, *o2, *o3;
+    int D;
+    if (!PyArg_ParseTuple(args, "OOOOOOiOOO", &oA1, &ob1, &oA2, &ob2, &ooff, &orot, &D, &o1, &o2, &o3)) return NULL;
+    if (D != 2 && D != 3) {
+        PyErr_SetString(PyExc_ValueError, "em_kernel.departures: D must be 2 or 3");
+        return NULL;
+    }
+    Bufs bs = {.n = 0};
+    Py_ssize_t P;
+    double *doff = take(&bs, o1, -1, &P, 1, "departures", "d_off"), *dturn = NULL, *orth = NULL;
+    const double *A1 = NULL, *b1 = NULL, *A2 = NULL, *b2 = NULL, *off = NULL, *rot = NULL;
+    int DD = D * D;
+    if (!doff || !(dturn = take(&bs, o2, P, NULL, 1, "departures", "d_turn"))
+        || !(orth = take(&bs, o3, P, NULL, 1, "departures", "orthogonal"))
+        || !(A1 = take(&bs, oA1, P * DD, NULL, 0, "departures", "A1")) || !(b1 = take(&bs, ob1, P * D, NULL, 0,
+                                                                                        "departures", "b1"))
+        || !(A2 = take(&bs, oA2, P * DD, NULL, 0, "departures", "A2")) || !(b2 = take(&bs, ob2, P * D, NULL, 0,
+                                                                                        "departures", "b2"))
+        || !(off = take(&bs, ooff, P * D, NULL, 0, "departures", "offset"))
+        || !(rot = take(&bs, orot, P * DD, NULL, 0, "departures", "rotation"))) {
+        release_all(&bs);
+        return NULL;
+    }
+    for (Py_ssize_t k = 0; k < P; k++) {
+        double ai[9], M[9], db[3], o[3], d2 = 0.0, tr = 0.0, ortho = 1.0;
+        inv_general(A1 + k * DD, D, ai);
+        mm(ai, A2 + k * DD, D, M);
+        for (int e = 0; e < D; e++) db[e] = b2[k * D + e] - b1[k * D + e];
+        mv(ai, db, D, o);
+        for (int e = 0; e < D; e++) d2 += (o[e] - off[k * D + e]) * (o[e] - off[k * D + e]);
+        for (int r = 0; r < D; r++)
+            for (int c = r; c < D; c++) {
+                double g = 0.0;
+                for (int e = 0; e < D; e++) g += M[D * e + r] * M[D * e + c];
+                if (fabs(g - (r == c ? 1.0 : 0.0)) > 1e-9) ortho = 0.0;
+            }
+        for (int e = 0; e < DD; e++) tr += M[e] * rot[k * DD + e];
+        double cth = (tr - (D - 2)) / 2.0;
+        doff[k] = sqrt(d2);
+        dturn[k] = acos(cth > 1.0 ? 1.0 : (cth < -1.0 ? -1.0 : cth));
+        orth[k] = ortho;
+    }
+    release_all(&bs);
+    Py_RETURN_NONE;
 }
 
 /* ---- open-end DTW (tpinfer.phase.dtw_prefix_costs) ---- */
@@ -1608,6 +1689,57 @@ fail:
     return NULL;
 }
 
+static const char em_prepare_doc[] =
+    "em_prepare(X, Y, w, kappa_floor, c, half_d_log_c)\n"
+    "--\n\n"
+    "What tpinfer.tp_em.em_match computes before its loop, for X, Y (T, D) and the step weights w (T,): c = max(T w,\n"
+    "1e-12) and D/2 log c (out, (T,) each); returns (x0 = w X, y0 = w Y (D floats each), the variance floor\n"
+    "kappa_floor * sum_t w_t ||y_t - y0||^2 + tiny, log 1/V of the observation's bounding box).";
+
+static PyObject *k_em_prepare(PyObject *self, PyObject *args) {
+    (void)self;
+    PyObject *oX, *oY, *ow, *oc, *oh;
+    double kfloor;
+    if (!PyArg_ParseTuple(args, "OOOdOO", &oX, &oY, &ow, &kfloor, &oc, &oh)) return NULL;
+    Bufs bs = {.n = 0};
+    Py_ssize_t T, nX;
+    const double *w = take(&bs, ow, -1, &T, 0, "em_prepare", "w"), *X = NULL, *Y = NULL;
+    double *c = NULL, *hlc = NULL;
+    if (!w || !(X = take(&bs, oX, -1, &nX, 0, "em_prepare", "X"))) {
+        release_all(&bs);
+        return NULL;
+    }
+    int D = T > 0 ? (int)(nX / T) : 0;
+    if (D < 1 || D > 3 || (Py_ssize_t)D * T != nX || !(Y = take(&bs, oY, nX, NULL, 0, "em_prepare", "Y"))
+        || !(c = take(&bs, oc, T, NULL, 1, "em_prepare", "c")) || !(hlc = take(&bs, oh, T, NULL, 1, "em_prepare",
+                                                                              "half_d_log_c"))) {
+        if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "em_kernel.em_prepare: X and Y must be (T, D), D <= 3");
+        release_all(&bs);
+        return NULL;
+    }
+    double x0[3] = {0}, y0[3] = {0}, lo[3], hi[3], spread = 0.0, log_u = 0.0, big = 0.0;
+    for (Py_ssize_t t = 0; t < T; t++) {
+        c[t] = fmax((double)T * w[t], 1e-12);
+        hlc[t] = 0.5 * D * log(c[t]);
+        for (int k = 0; k < D; k++) {
+            x0[k] += w[t] * X[t * D + k];
+            y0[k] += w[t] * Y[t * D + k];
+            double v = Y[t * D + k];
+            if (t == 0 || v < lo[k]) lo[k] = v;
+            if (t == 0 || v > hi[k]) hi[k] = v;
+        }
+    }
+    for (Py_ssize_t t = 0; t < T; t++) {
+        double acc = 0.0;
+        for (int k = 0; k < D; k++) acc += (Y[t * D + k] - y0[k]) * (Y[t * D + k] - y0[k]);
+        spread += w[t] * acc;
+    }
+    for (int k = 0; k < D; k++) big = fmax(big, hi[k] - lo[k]);
+    for (int k = 0; k < D; k++) log_u -= log(fmax(hi[k] - lo[k], 1e-3 * big + DBL_MIN));
+    release_all(&bs);
+    return Py_BuildValue("NNdd", tuple_of(x0, D), tuple_of(y0, D), kfloor * spread + DBL_MIN, log_u);
+}
+
 static PyMethodDef methods[] = {
     {"world", k_world, METH_VARARGS, world_doc},
     {"product", k_product, METH_VARARGS, product_doc},
@@ -1618,13 +1750,15 @@ static PyMethodDef methods[] = {
     {"local_step", k_local_step, METH_VARARGS, local_step_doc},
     {"procrustes", k_procrustes, METH_VARARGS, procrustes_doc},
     {"reconcile", k_reconcile, METH_VARARGS, reconcile_doc},
+    {"departures", k_departures, METH_VARARGS, departures_doc},
+    {"em_prepare", k_em_prepare, METH_VARARGS, em_prepare_doc},
     {"planar", em_planar, METH_VARARGS, planar_doc},
     {NULL, NULL, 0, NULL},
 };
 
 static struct PyModuleDef module = {
     PyModuleDef_HEAD_INIT, "tpinfer.em_kernel",
-    "The EM loop of tpinfer.tp_em.em_match for planar frames, compiled (see em_kernel.c).", -1, methods,
+    "The compiled kernels of tpinfer (see em_kernel.c and tpinfer.kernels).", -1, methods,
     NULL, NULL, NULL, NULL,
 };
 

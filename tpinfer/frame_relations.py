@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tpinfer import kernels
 from tpinfer.frames import Frame
 
 #: A departure counts as unseen beyond this many times the training spread ...
@@ -120,8 +121,11 @@ class FrameRelation:
     def _departure(self, off, R) -> dict:
         """:meth:`departure` from the new pair's relative offset and orthogonal part (:func:`_relative`; arrays, or
         lists of their entries, ``R`` row-major)."""
-        d_off = math.dist(off.tolist() if isinstance(off, np.ndarray) else off, self.offset.tolist())
-        d_turn = _angle(R, self.rotation)
+        return self._verdict(math.dist(off.tolist() if isinstance(off, np.ndarray) else off, self.offset.tolist()),
+                             _angle(R, self.rotation))
+
+    def _verdict(self, d_off: float, d_turn: float) -> dict:
+        """:meth:`departure`'s record from the offset's distance and the turn's angle."""
         unseen = ((d_off > UNSEEN_FACTOR * self.offset_spread and d_off >= UNSEEN_MIN_M)
                   or (d_turn > UNSEEN_FACTOR * self.turn_spread and d_turn >= UNSEEN_MIN_RAD))
         return {"frames": (self.first, self.second), "offset_m": d_off, "train_spread_m": self.offset_spread,
@@ -134,6 +138,17 @@ def departures(relations: Sequence[FrameRelation], frames: Mapping[str, Frame]) 
     if not relations:
         return []
     D = frames[relations[0].first].A.shape[0]
+    if kernels.compiled is not None and D in (2, 3):  # compiled (tpinfer.kernels): the same quantities to rounding
+        P = len(relations)
+        d_off, d_turn, ortho = np.empty(P), np.empty(P), np.empty(P)
+        kernels.compiled.departures(np.array([frames[r.first].A for r in relations]),
+                                    np.array([frames[r.first].b for r in relations]),
+                                    np.array([frames[r.second].A for r in relations]),
+                                    np.array([frames[r.second].b for r in relations]),
+                                    np.array([r.offset for r in relations]), np.array([r.rotation for r in relations]),
+                                    D, d_off, d_turn, ortho)
+        return [r._verdict(float(d_off[k]), float(d_turn[k])) if ortho[k]
+                else r.departure(frames) for k, r in enumerate(relations)]
     firsts = np.array([frames[r.first].A for r in relations])
     rhs = np.empty((len(relations), D, D + 1))
     for k, r in enumerate(relations):

@@ -325,20 +325,26 @@ def em_match(X: np.ndarray, Y: np.ndarray, w: np.ndarray, start: ProcrustesResul
     compiled = kernel == "c" or (kernel == "auto" and em_kernel is not None and axis is not None and D == 3)
     if compiled and (em_kernel is None or axis is None or D != 3):
         raise ParameterError("em_match: kernel='c' needs tpinfer.em_kernel built and a planar axis with D = 3")
-    c = np.maximum(T * w, 1e-12)
-    x0, y0 = w @ X, w @ Y
-    spread = Y - y0
-    floor = KAPPA_FLOOR * float(w @ np.einsum("td,td->t", spread, spread)) + np.finfo(float).tiny
-    ptp = np.ptp(Y, axis=0)
-    log_u = -float(np.sum(np.log(np.maximum(ptp, 1e-3 * ptp.max() + np.finfo(float).tiny))))  # log 1/V
-    half_d_log_c = 0.5 * D * np.log(c)
+    if compiled:  # the same quantities in C (the loop's inputs, to rounding)
+        c, half_d_log_c = np.empty(T), np.empty(T)
+        x0, y0, floor, log_u = em_kernel.em_prepare(np.ascontiguousarray(X, dtype=float),
+                                                    np.ascontiguousarray(Y, dtype=float),
+                                                    np.ascontiguousarray(w, dtype=float), KAPPA_FLOOR, c, half_d_log_c)
+    else:
+        c = np.maximum(T * w, 1e-12)
+        x0, y0 = w @ X, w @ Y
+        spread = Y - y0
+        floor = KAPPA_FLOOR * float(w @ np.einsum("td,td->t", spread, spread)) + np.finfo(float).tiny
+        ptp = np.ptp(Y, axis=0)
+        log_u = -float(np.sum(np.log(np.maximum(ptp, 1e-3 * ptp.max() + np.finfo(float).tiny))))  # log 1/V
+        half_d_log_c = 0.5 * D * np.log(c)
     start_fit = _Fit(start.A.ravel().tolist(), start.b.tolist(), float(start.scale), [0.0] * (D * D))
     kappa = max(start.residual / D, floor)
     if compiled:
         r, history = np.empty(T), np.empty(max_iter + 1)
         it, converged, A, b, scale, M, pi, kappa, residual, n = em_kernel.planar(
             np.ascontiguousarray(X, dtype=float), np.ascontiguousarray(Y, dtype=float), c, half_d_log_c,
-            tuple(x0.tolist()), tuple(y0.tolist()), (start_fit.A, start_fit.b, start_fit.scale), kappa, PI_START,
+            x0, y0, (start_fit.A, start_fit.b, start_fit.scale), kappa, PI_START,
             floor, log_u, int(axis), bool(scaling), bool(reflection), int(max_iter), float(tol_m), float(tol_rad),
             PI_BOUNDS[0], PI_BOUNDS[1], r, history, np.empty(4 * T))
         fit, history, converged = _Fit(list(A), list(b), scale, list(M)), tuple(history[:n].tolist()), bool(converged)
