@@ -7,6 +7,7 @@ time-normalised trajectories of ``T = 200`` steps (the thesis' resolution,
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -37,14 +38,22 @@ def resample(x, steps: int = DEFAULT_STEPS) -> np.ndarray:
 
 def resample_checked(arr: np.ndarray, steps: int) -> np.ndarray:
     """:func:`resample` of an array already checked: a finite float64 (T', D) or (T',) array, T' >= 2, steps >= 2."""
-    src = np.linspace(0.0, 1.0, arr.shape[0])
-    dst = np.linspace(0.0, 1.0, steps)
+    src = _unit_grid(int(arr.shape[0]))
+    dst = _unit_grid(int(steps))
     if arr.ndim == 1:
         return np.interp(dst, src, arr)
     out = np.empty((steps, arr.shape[1]))
     for d in range(arr.shape[1]):
         out[:, d] = np.interp(dst, src, arr[:, d])
     return out
+
+
+@functools.lru_cache(maxsize=64)
+def _unit_grid(n: int) -> np.ndarray:
+    """``numpy.linspace(0, 1, n)``, read-only, computed once per n (a prediction resamples onto a few n)."""
+    grid = np.linspace(0.0, 1.0, n)
+    grid.setflags(write=False)
+    return grid
 
 
 def _check_steps(steps, who: str) -> int:

@@ -912,6 +912,127 @@ static double prior_cost(const Yaw *pr, const double *A, const double *b, int D,
     return cost;
 }
 
+/* The computation of k_local_step, inlined with D a constant (D = 2, 3): returns 0 where a normal matrix is singular */
+static inline __attribute__((always_inline)) int local_core(
+        const double *y, const double *mean, const double *prec, const double *Pf, const double *hf, const double *Po,
+        const double *ho, Py_ssize_t m, int axis, int scaling, const Yaw *pr, double *work, double *Pn, double *hn,
+        double *A, double *sA, double *b, double *scale, double *resid, double *sv, double *share, double *after,
+        double *before, const int D) {
+    const int DD = D * D, Q = 2 + D;
+    const int i = axis < 0 ? 0 : (axis == 0 ? 1 : 0), j = axis < 0 ? 1 : (axis == 2 ? 1 : 2);
+    double *Ks = work, *Ws = work + m * DD, *ks = work + 2 * m * DD, *Pys = ks + m * D;
+    double G[25] = {0}, rhs[5] = {0}, Wsum[9] = {0}, trf = 0.0, q[5];
+    int solved;
+    *resid = 0.0;
+    *scale = 1.0;
+    for (Py_ssize_t t = 0; t < m; t++) {
+        const double *pf = Pf + t * DD, *mt = mean + t * D;
+        double Pt[9], S[9], *K = Ks + t * DD, *W = Ws + t * DD, *k = ks + t * D, *Py = Pys + t * D, yk[3];
+        double B[3][5] = {{0}}, cc[3] = {0}, WB[3][5], r[3], Wc[3];
+        for (int e = 0; e < DD; e++) Pt[e] = Po[t * DD + e] + pf[e];
+        inv_sym(Pt, D, S);
+        mv(S, ho + t * D, D, k);
+        mm(S, pf, D, K);
+        mm(pf, K, D, W);
+        for (int e = 0; e < D; e++) yk[e] = y[t * D + e] - k[e];
+        mv(pf, yk, D, Py);
+        B[i][0] = mt[i]; B[i][1] = -mt[j]; B[j][0] = mt[j]; B[j][1] = mt[i];
+        for (int e = 0; e < D; e++) B[e][2 + e] = 1.0;
+        if (axis >= 0) cc[axis] = mt[axis];
+        for (int r0 = 0; r0 < D; r0++)
+            for (int c = 0; c < Q; c++) {
+                double acc = 0.0;
+                for (int e = 0; e < D; e++) acc += W[D * r0 + e] * B[e][c];
+                WB[r0][c] = acc;
+            }
+        for (int a = 0; a < Q; a++)
+            for (int c = 0; c < Q; c++) {
+                double acc = 0.0;
+                for (int e = 0; e < D; e++) acc += B[e][a] * WB[e][c];
+                G[Q * a + c] += acc;
+            }
+        mv(W, cc, D, Wc);
+        for (int e = 0; e < D; e++) r[e] = Py[e] - Wc[e];
+        for (int a = 0; a < Q; a++) {
+            double acc = 0.0;
+            for (int e = 0; e < D; e++) acc += B[e][a] * r[e];
+            rhs[a] += acc;
+        }
+        for (int e = 0; e < DD; e++) Wsum[e] += W[e];
+        for (int e = 0; e < D; e++) trf += pf[D * e + e];
+    }
+    solved = solve_n(G, rhs, Q, q);
+    if (solved) {
+        /* tp_partial._rotation, the in-plane form */
+        double h = hypot(q[0], q[1]), cth = 1.0, sth = 0.0;
+        if (h > 0) { cth = q[0] / h; sth = q[1] / h; }
+        for (int e = 0; e < DD; e++) A[e] = (e % (D + 1) == 0) ? 1.0 : 0.0;
+        A[D * i + i] = A[D * j + j] = cth;
+        A[D * j + i] = sth;
+        A[D * i + j] = -sth;
+        *scale = (scaling && h > 0) ? h : 1.0;
+        for (int e = 0; e < DD; e++) sA[e] = *scale * A[e];
+        double rhs2[3] = {0}, M[9], r2[3];
+        for (Py_ssize_t t = 0; t < m; t++) {
+            double x[3], Wx[3];
+            mv(sA, mean + t * D, D, x);
+            mv(Ws + t * DD, x, D, Wx);
+            for (int e = 0; e < D; e++) rhs2[e] += Pys[t * D + e] - Wx[e];
+        }
+        for (int e = 0; e < DD; e++) M[e] = Wsum[e] + (pr->prior ? pr->L[e] : 0.0);
+        for (int e = 0; e < D; e++) {
+            double Lmu = 0.0;
+            if (pr->prior)
+                for (int l = 0; l < D; l++) Lmu += pr->L[D * e + l] * pr->mu[l];
+            r2[e] = rhs2[e] + Lmu;
+        }
+        solved = solve_n(M, r2, D, b);
+    }
+    if (solved) {
+        double ai[9];
+        inv_general(sA, D, ai);
+        for (Py_ssize_t t = 0; t < m; t++) { /* the residual and the step's world terms */
+            double x[3], Kx[3], X[9], Pw[9], mu[3];
+            mv(sA, mean + t * D, D, x);
+            for (int e = 0; e < D; e++) x[e] += b[e];
+            mv(Ks + t * DD, x, D, Kx);
+            for (int e = 0; e < D; e++) {
+                double ee = y[t * D + e] - ks[t * D + e] - Kx[e];
+                *resid += ee * ee;
+            }
+            const double *Pl = prec + t * DD;
+            for (int r0 = 0; r0 < D; r0++) /* a_inv^T P a_inv, as the world kernel */
+                for (int c = 0; c < D; c++) {
+                    double acc = 0.0;
+                    for (int k = 0; k < D; k++) acc += ai[D * k + r0] * Pl[D * k + c];
+                    X[D * r0 + c] = acc;
+                }
+            for (int r0 = 0; r0 < D; r0++)
+                for (int c = 0; c < D; c++) {
+                    double acc = 0.0;
+                    for (int k = 0; k < D; k++) acc += X[D * r0 + k] * ai[D * k + c];
+                    Pw[D * r0 + c] = acc;
+                }
+            for (int r0 = 0; r0 < D; r0++) {
+                double acc = 0.0;
+                for (int k = 0; k < D; k++) acc += mean[t * D + k] * sA[D * r0 + k];
+                mu[r0] = acc + b[r0];
+            }
+            for (int e = 0; e < DD; e++) Pn[t * DD + e] = Pw[e];
+            mv(Pw, mu, D, hn + t * D);
+        }
+        *resid /= (double)m;
+        double g00 = G[0], g01 = G[1], g10 = G[Q], g11 = G[Q + 1]; /* the rotation block's eigenvalues */
+        double mid = 0.5 * (g00 + g11), rad = hypot(0.5 * (g00 - g11), 0.5 * (g01 + g10));
+        sv[0] = sqrt(fmax(mid + rad, 0.0));
+        sv[1] = sqrt(fmax(mid - rad, 0.0));
+        *share = (Wsum[0] + Wsum[D + 1] + (D == 3 ? Wsum[8] : 0.0)) / trf;
+        *after = data_cost(y, Po, ho, Pn, hn, m, D);
+        if (isnan(*before)) *before = data_cost(y, Po, ho, Pf, hf, m, D);
+    }
+    return solved;
+}
+
 static const char local_step_doc[] =
     "local_step(y, mean, prec, P_f, h_f, P_o, h_o, D, axis, scaling, prior, old_A, old_b, before, P_new, h_new)\n"
     "--\n\n"
@@ -935,7 +1056,7 @@ static PyObject *k_local_step(PyObject *self, PyObject *args) {
         PyErr_SetString(PyExc_ValueError, "em_kernel.local_step: D = 2 without an axis or D = 3 with axis 0, 1 or 2");
         return NULL;
     }
-    int i = axis < 0 ? 0 : (axis == 0 ? 1 : 0), j = axis < 0 ? 1 : (axis == 2 ? 1 : 2), Q = 2 + D, DD = D * D;
+    int i = axis < 0 ? 0 : (axis == 0 ? 1 : 0), j = axis < 0 ? 1 : (axis == 2 ? 1 : 2), DD = D * D;
     Bufs bs = {.n = 0};
     Py_ssize_t ny;
     const double *y = take(&bs, oy, -1, &ny, 0, "local_step", "y"), *mean = NULL, *prec = NULL, *Pf = NULL;
@@ -998,115 +1119,15 @@ static PyObject *k_local_step(PyObject *self, PyObject *args) {
         PyErr_NoMemory();
         goto fail;
     }
-    double *Ks = work, *Ws = work + m * DD, *ks = work + 2 * m * DD, *Pys = ks + m * D;
-    double G[25] = {0}, rhs[5] = {0}, Wsum[9] = {0}, trf = 0.0, q[5], A[9], sA[9], b[3], resid = 0.0;
-    double scale = 1.0, after = 0.0, sv[2], share;
+    double A[9], sA[9], b[3], resid = 0.0, scale = 1.0, after = 0.0, sv[2] = {0.0, 0.0}, share = 0.0;
     int solved;
     Py_BEGIN_ALLOW_THREADS
-    for (Py_ssize_t t = 0; t < m; t++) {
-        const double *pf = Pf + t * DD, *mt = mean + t * D;
-        double Pt[9], S[9], *K = Ks + t * DD, *W = Ws + t * DD, *k = ks + t * D, *Py = Pys + t * D, yk[3];
-        double B[3][5] = {{0}}, cc[3] = {0}, WB[3][5], r[3], Wc[3];
-        for (int e = 0; e < DD; e++) Pt[e] = Po[t * DD + e] + pf[e];
-        inv_sym(Pt, D, S);
-        mv(S, ho + t * D, D, k);
-        mm(S, pf, D, K);
-        mm(pf, K, D, W);
-        for (int e = 0; e < D; e++) yk[e] = y[t * D + e] - k[e];
-        mv(pf, yk, D, Py);
-        B[i][0] = mt[i]; B[i][1] = -mt[j]; B[j][0] = mt[j]; B[j][1] = mt[i];
-        for (int e = 0; e < D; e++) B[e][2 + e] = 1.0;
-        if (axis >= 0) cc[axis] = mt[axis];
-        for (int r0 = 0; r0 < D; r0++)
-            for (int c = 0; c < Q; c++) {
-                double acc = 0.0;
-                for (int e = 0; e < D; e++) acc += W[D * r0 + e] * B[e][c];
-                WB[r0][c] = acc;
-            }
-        for (int a = 0; a < Q; a++)
-            for (int c = 0; c < Q; c++) {
-                double acc = 0.0;
-                for (int e = 0; e < D; e++) acc += B[e][a] * WB[e][c];
-                G[Q * a + c] += acc;
-            }
-        mv(W, cc, D, Wc);
-        for (int e = 0; e < D; e++) r[e] = Py[e] - Wc[e];
-        for (int a = 0; a < Q; a++) {
-            double acc = 0.0;
-            for (int e = 0; e < D; e++) acc += B[e][a] * r[e];
-            rhs[a] += acc;
-        }
-        for (int e = 0; e < DD; e++) Wsum[e] += W[e];
-        for (int e = 0; e < D; e++) trf += pf[D * e + e];
-    }
-    solved = solve_n(G, rhs, Q, q);
-    if (solved) {
-        /* tp_partial._rotation, the in-plane form */
-        double h = hypot(q[0], q[1]), cth = 1.0, sth = 0.0;
-        if (h > 0) { cth = q[0] / h; sth = q[1] / h; }
-        for (int e = 0; e < DD; e++) A[e] = (e % (D + 1) == 0) ? 1.0 : 0.0;
-        A[D * i + i] = A[D * j + j] = cth;
-        A[D * j + i] = sth;
-        A[D * i + j] = -sth;
-        scale = (scaling && h > 0) ? h : 1.0;
-        for (int e = 0; e < DD; e++) sA[e] = scale * A[e];
-        double rhs2[3] = {0}, M[9], r2[3];
-        for (Py_ssize_t t = 0; t < m; t++) {
-            double x[3], Wx[3];
-            mv(sA, mean + t * D, D, x);
-            mv(Ws + t * DD, x, D, Wx);
-            for (int e = 0; e < D; e++) rhs2[e] += Pys[t * D + e] - Wx[e];
-        }
-        for (int e = 0; e < DD; e++) M[e] = Wsum[e] + (pr.prior ? pr.L[e] : 0.0);
-        for (int e = 0; e < D; e++) {
-            double Lmu = 0.0;
-            if (pr.prior)
-                for (int l = 0; l < D; l++) Lmu += pr.L[D * e + l] * pr.mu[l];
-            r2[e] = rhs2[e] + Lmu;
-        }
-        solved = solve_n(M, r2, D, b);
-    }
-    if (solved) {
-        for (Py_ssize_t t = 0; t < m; t++) { /* the residual and the step's world terms */
-            double x[3], Kx[3], ai[9], X[9], Pw[9], mu[3];
-            mv(sA, mean + t * D, D, x);
-            for (int e = 0; e < D; e++) x[e] += b[e];
-            mv(Ks + t * DD, x, D, Kx);
-            for (int e = 0; e < D; e++) {
-                double ee = y[t * D + e] - ks[t * D + e] - Kx[e];
-                resid += ee * ee;
-            }
-            inv_general(sA, D, ai);
-            const double *Pl = prec + t * DD;
-            for (int r0 = 0; r0 < D; r0++) /* a_inv^T P a_inv, as the world kernel */
-                for (int c = 0; c < D; c++) {
-                    double acc = 0.0;
-                    for (int k = 0; k < D; k++) acc += ai[D * k + r0] * Pl[D * k + c];
-                    X[D * r0 + c] = acc;
-                }
-            for (int r0 = 0; r0 < D; r0++)
-                for (int c = 0; c < D; c++) {
-                    double acc = 0.0;
-                    for (int k = 0; k < D; k++) acc += X[D * r0 + k] * ai[D * k + c];
-                    Pw[D * r0 + c] = acc;
-                }
-            for (int r0 = 0; r0 < D; r0++) {
-                double acc = 0.0;
-                for (int k = 0; k < D; k++) acc += mean[t * D + k] * sA[D * r0 + k];
-                mu[r0] = acc + b[r0];
-            }
-            for (int e = 0; e < DD; e++) Pn[t * DD + e] = Pw[e];
-            mv(Pw, mu, D, hn + t * D);
-        }
-        resid /= (double)m;
-        double g00 = G[0], g01 = G[1], g10 = G[Q], g11 = G[Q + 1]; /* the rotation block's eigenvalues */
-        double mid = 0.5 * (g00 + g11), rad = hypot(0.5 * (g00 - g11), 0.5 * (g01 + g10));
-        sv[0] = sqrt(fmax(mid + rad, 0.0));
-        sv[1] = sqrt(fmax(mid - rad, 0.0));
-        share = (Wsum[0] + Wsum[D + 1] + (D == 3 ? Wsum[8] : 0.0)) / trf;
-        after = data_cost(y, Po, ho, Pn, hn, m, D);
-        if (isnan(before)) before = data_cost(y, Po, ho, Pf, hf, m, D);
-    }
+    if (D == 3)
+        solved = local_core(y, mean, prec, Pf, hf, Po, ho, m, axis, scaling, &pr, work, Pn, hn, A, sA, b, &scale, &resid,
+                            sv, &share, &after, &before, 3);
+    else
+        solved = local_core(y, mean, prec, Pf, hf, Po, ho, m, axis, scaling, &pr, work, Pn, hn, A, sA, b, &scale, &resid,
+                            sv, &share, &after, &before, 2);
     Py_END_ALLOW_THREADS
     PyMem_Free(work);
     release_all(&bs);
