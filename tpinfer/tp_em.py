@@ -425,7 +425,8 @@ class TPInferenceEM(TPInference):
 
     Args:
         human_frames, robot_frames, reg, n_keep, scaling, reflection, planar_axis, gripper_threshold,
-            reg_weights, reg_product, loo_known, frame_fit, held_yaw, reg_score, unseen_relations, loo_folds: as
+            reg_weights, reg_product, loo_known, frame_fit, held_yaw, reg_score, unseen_relations, loo_folds,
+            held_yaw_choice, align_robot: as
             :class:`tpinfer.TPInference` (``reg`` and the other λ in the data's units squared, [m²];
             ``frame_fit="likelihood"`` and ``"auto"`` run after the same alignment).
         align: ``"dtw"`` (default) or None (match step t to step t, as the thesis).
@@ -458,6 +459,8 @@ class TPInferenceEM(TPInference):
         reg_score: str = "movement",
         unseen_relations: str = "product",
         loo_folds: int | None = None,
+        held_yaw_choice: str = "fixed",
+        align_robot: str | None = None,
         align: str | None = "dtw",
         align_window: float = 0.1,
         em_max_iter: int = 20,
@@ -467,7 +470,8 @@ class TPInferenceEM(TPInference):
         super().__init__(human_frames, robot_frames, reg, n_keep=n_keep, scaling=scaling, reflection=reflection,
                          planar_axis=planar_axis, gripper_threshold=gripper_threshold, reg_weights=reg_weights,
                          reg_product=reg_product, loo_known=loo_known, frame_fit=frame_fit, held_yaw=held_yaw,
-                         reg_score=reg_score, unseen_relations=unseen_relations, loo_folds=loo_folds)
+                         reg_score=reg_score, unseen_relations=unseen_relations, loo_folds=loo_folds,
+                         held_yaw_choice=held_yaw_choice, align_robot=align_robot)
         self.align = align
         self.align_window = align_window
         self.em_max_iter = em_max_iter

@@ -31,13 +31,14 @@ from tpinfer.errors import (
     TPInferError,
     UnknownFrameError,
 )
+from tpinfer.event_align import align_at_gripper_events
 from tpinfer.frame_relations import departures, frame_relations
 from tpinfer.frames import Frame
 from tpinfer.held_yaw import check_held_yaw, circular_mean, hold, mean_offsets, relative_yaws
 from tpinfer.params import Params
 from tpinfer.phase import estimate_phase_with, partial_observation, prefix_steps
 from tpinfer.procrustes import ProcrustesResult, frame_quality, planar_axis_index, similarity_fit
-from tpinfer.reconcile import reconciled_frames, relation_authorities, retrieve_per_step
+from tpinfer.reconcile import deferred_precisions, reconciled_frames, relation_authorities, retrieve_per_step
 from tpinfer.reg_rule import (
     REG_GRID,
     TWO_DEMO_TIE,
@@ -56,7 +57,12 @@ from tpinfer.tp_partial import PartialTrace, Prior, infer_partial_frames, mean_f
 AUTO = "auto"
 #: What the robot retrieval does with a pair of frames whose relation training never showed
 #: (``unseen_relations``): the thesis' product, or the pair reconciled (:mod:`tpinfer.reconcile`).
-UNSEEN_RELATIONS = ("product", "reconcile")
+UNSEEN_RELATIONS = ("product", "reconcile", "defer")
+#: How ``held_yaw`` is used: every frame of it held (``"fixed"``), or holding chosen in fit by the leave-one-out
+#: frame score against inferring the yaw (``"auto"``).
+HELD_YAW_CHOICES = ("fixed", "auto")
+#: The time alignments of the robot's training movements (``align_robot``): none, or at the gripper's events.
+ROBOT_ALIGNMENTS = (None, "gripper")
 
 
 @dataclass(frozen=True)
@@ -336,11 +342,24 @@ class TPInference(Params):
             which then lands between the two frames' answers. ``"reconcile"``: at each step the
             frame that is at least as sure in every direction takes the other along through the
             training relation (:mod:`tpinfer.reconcile`; rotation frames; ``info["reconciled"]``
-            lists the pairs). A prediction with no unseen pair is the same either way.
+            lists the pairs). ``"defer"``: at each step the less sure frame of the pair defers to the surer
+            one, its precisions scaled by the other's authority (:func:`tpinfer.reconcile.deferred_precisions`):
+            nothing is moved, the known frames stay where they are. A prediction with no unseen pair is the same
+            in every mode.
         loo_folds: how many training demonstrations the leave-one-out choices of ``reg_score="frames"`` and
             ``frame_fit="auto"`` hold out, one a fold: None (default) every one; an integer K >= 2 at most K,
             evenly spread over the training set (:meth:`loo_fold_indices`), so the choice's cost stops
             growing with the number of demonstrations (each fold still fits on all the others).
+        held_yaw_choice: ``"fixed"`` (default): every ``held_yaw`` frame held; ``"auto"``: holding chosen in
+            :meth:`fit` against inferring the yaw, by the leave-one-out frame score of the chosen estimator at
+            the chosen λ on the training demonstrations (the one-standard-error rule, holding first: it fits
+            fewer parameters); ``held_yaw_choice_`` keeps the scores.
+        align_robot: None (default, the thesis): the robot's training movements as they are; ``"gripper"``:
+            each warped in normalised time so that its gripper's closing and opening land on the training
+            mean's steps before the robot model learns them (:mod:`tpinfer.event_align`), so a step stands
+            for the same part of every movement where the parts take different shares of it (table layouts
+            of different reaches); ``robot_events_`` holds the mean event steps (None where the movements
+            cannot be aligned: a different number of events).
 
     **Scaling and mirror by evidence.** With ``scaling`` and/or ``reflection`` set to
     ``"auto"``, λ is resolved first (with the rigid fit), then every candidate setting
@@ -412,6 +431,8 @@ class TPInference(Params):
         reg_score: str = "movement",
         unseen_relations: str = "product",
         loo_folds: int | None = None,
+        held_yaw_choice: str = "fixed",
+        align_robot: str | None = None,
     ) -> None:
         self.human_frames = human_frames
         self.robot_frames = robot_frames
@@ -429,6 +450,8 @@ class TPInference(Params):
         self.reg_score = reg_score
         self.unseen_relations = unseen_relations
         self.loo_folds = loo_folds
+        self.held_yaw_choice = held_yaw_choice
+        self.align_robot = align_robot
 
     # ------------------------------------------------------------------ fit
     def _check_frame_params(self) -> None:
@@ -458,6 +481,11 @@ class TPInference(Params):
         if lf is not None and (isinstance(lf, bool) or not isinstance(lf, int | np.integer) or lf < 2):
             raise ParameterError(f"TPInference: loo_folds must be None (every training demonstration) or an integer "
                                  f">= 2, got {lf!r}")
+        if self.held_yaw_choice not in HELD_YAW_CHOICES:
+            raise ParameterError(f"TPInference: held_yaw_choice must be one of {HELD_YAW_CHOICES}, got "
+                                 f"{self.held_yaw_choice!r}")
+        if self.align_robot not in ROBOT_ALIGNMENTS:
+            raise ParameterError(f"TPInference: align_robot must be None or 'gripper', got {self.align_robot!r}")
         if not isinstance(self.unseen_relations, str) or self.unseen_relations not in UNSEEN_RELATIONS:
             raise ParameterError(f"TPInference: unseen_relations must be one of {UNSEEN_RELATIONS}, got "
                                  f"{self.unseen_relations!r}")
@@ -523,6 +551,9 @@ class TPInference(Params):
         names = tuple(dict.fromkeys([*self.human_frames, *self.robot_frames]))
         check_demonstrations(demos, min_count=2, frames=names)
         axis = self._check_params(demos[0].dim)
+        self.robot_events_ = None
+        if self.align_robot == "gripper":
+            demos, self.robot_events_ = align_at_gripper_events(demos)
         held = check_held_yaw(self.held_yaw, self.human_frames, axis)
         self._check_reg(demos[0].dim)
         auto = (self.scaling == AUTO, self.reflection == AUTO)
@@ -547,14 +578,28 @@ class TPInference(Params):
         if self.frame_fit == AUTO and self.reg_score != "frames":
             self.frame_fit_choice_ = self._choose_frame_fit(demos, scaling, reflection, float(reg_w), float(reg_p))
             self.frame_fit_ = self.frame_fit_choice_.frame_fit
+        self.held_yaw_choice_ = None
+        if held and self.held_yaw_choice == "auto":
+            held = self._choose_held_yaw(demos, scaling, reflection, float(reg_w), float(reg_p), held)
         self._fit_fixed(demos, scaling, reflection, float(reg_w), float(reg_p))
         self.reg_choice_ = choice
         self.frame_relations_ = frame_relations(self.robot_model_.frame_names_, [d.frames for d in demos])
         self.relation_authority_ = (relation_authorities(self.robot_model_.frame_names_, self.frame_relations_,
                                                          self.robot_model_.precisions_)
-                                    if self.unseen_relations == "reconcile" else {})
+                                    if self.unseen_relations in ("reconcile", "defer") else {})
         self.held_yaw_ = mean_offsets([d.frames for d in demos], held, axis) if held else {}
         return self
+
+    def _choose_held_yaw(self, demos: list[Demonstration], scaling: bool, reflection: bool, reg_w: float,
+                         reg_p: float, held: dict[str, str]) -> dict[str, str]:
+        """``held`` or nothing (``held_yaw_choice="auto"``): the leave-one-out frame scores of the chosen estimator
+        at the chosen λ with the yaw held and inferred, the one-standard-error rule with holding first (it fits
+        fewer parameters); ``held_yaw_choice_`` keeps the scores."""
+        scores = np.stack([self._frame_scores(demos, scaling, reflection, (self.frame_fit_,), [(reg_w, reg_p)],
+                                              held=h)[0, 0] for h in (True, False)])
+        i, mean, se = one_se_choice(scores)
+        self.held_yaw_choice_ = {"held": i == 0, "scores": scores, "mean": mean, "se": se}
+        return held if i == 0 else {}
 
     def _fit_fixed(self, demos: list[Demonstration], scaling: bool, reflection: bool, reg_w: float,
                    reg_p: float) -> None:
@@ -619,8 +664,8 @@ class TPInference(Params):
         return SimilarityChoice(cands[i][0], cands[i][1], cands, scores, mean, se)
 
     def _frame_scores(self, demos: list[Demonstration], scaling: bool, reflection: bool, cands: Sequence[str],
-                      regs: Sequence[tuple[float, float]], local: tuple[np.ndarray, np.ndarray] | None = None
-                      ) -> np.ndarray:
+                      regs: Sequence[tuple[float, float]], local: tuple[np.ndarray, np.ndarray] | None = None,
+                      held: bool = True) -> np.ndarray:
         """(C, G, K) leave-one-out frame scores of estimators ``cands`` x ``(λ_weights, λ_product)`` ``regs`` on
         the K folds of :meth:`loo_fold_indices`.
 
@@ -637,8 +682,8 @@ class TPInference(Params):
         human_local, robot_local = local
         folds = self.loo_fold_indices(len(demos))
         scores = np.full((len(cands), len(regs), len(folds)), np.inf)
-        stacks = _Stacks.of(self, demos, scaling, reflection, check_held_yaw(self.held_yaw, self.human_frames,
-                                                                             self.axis_))
+        spec = check_held_yaw(self.held_yaw, self.human_frames, self.axis_) if held else {}
+        stacks = _Stacks.of(self, demos, scaling, reflection, spec)
         for j, k in enumerate(folds):
             rest = np.flatnonzero(np.arange(len(demos)) != k)
             base = copy.copy(self)
@@ -978,7 +1023,12 @@ class TPInference(Params):
         """The robot retrieval (eq 3.3-3.6), with ``unseen_relations="reconcile"`` the unseen pairs of
         rotation frames reconciled (:mod:`tpinfer.reconcile`); and the pairs reconciled."""
         unseen = [tuple(r["frames"]) for r in relations if r["unseen"]]
-        if getattr(self, "unseen_relations", "product") == "reconcile" and unseen:  # (a subclass may not set it)
+        mode = getattr(self, "unseen_relations", "product")  # (a subclass may not set it)
+        if mode == "defer" and unseen:
+            model = self.robot_model_
+            precisions = deferred_precisions(model.frame_names_, model.precisions_, unseen, self.relation_authority_)
+            return *retrieve_arrays(model.frame_names_, model.means_, precisions, frames), unseen
+        if mode == "reconcile" and unseen:
             model = self.robot_model_
             rotation = {n: frames[n].is_rotation() for n in model.frame_names_}
             unseen = [p for p in unseen if rotation[p[0]] and rotation[p[1]]]
