@@ -750,14 +750,15 @@ class TPInference(Params):
         Sets ``frame_fit_``, ``frame_fit_choice_`` (with ``"auto"``) and ``reg_frame_scores_``.
         """
         frames = [d.frames for d in demos]
-        scale = local_scale(local_points(tuple(self.human_frames), np.stack([d.human for d in demos]), frames),
-                            local_points(tuple(self.robot_frames), np.stack([d.robot for d in demos]), frames))
+        local = (local_points(tuple(self.human_frames), np.stack([d.human for d in demos]), frames),
+                 local_points(tuple(self.robot_frames), np.stack([d.robot for d in demos]), frames))
+        scale = local_scale(*local)
         if not (np.isfinite(scale) and scale > 0):
             raise DegenerateInputError(f"TPInference: the training demonstrations do not vary in any frame (mean "
                                        f"local variance {scale:g}); give reg a number")
         grid = tuple(float(c) * scale for c in FRAMES_REG_GRID)
         cands = FRAME_FITS if self.frame_fit == AUTO else (self.frame_fit,)
-        scores = self._frame_scores(demos, scaling, reflection, cands, [(lam, lam) for lam in grid])
+        scores = self._frame_scores(demos, scaling, reflection, cands, [(lam, lam) for lam in grid], local)
         if not np.any(np.all(np.isfinite(scores), axis=2)):
             raise DegenerateInputError("TPInference: the frame inference failed on a leave-one-out fold for every "
                                        "λ; give reg a number")
