@@ -101,6 +101,7 @@ class Episode:
         self._record_every = rec
         self._k = 0  # control steps taken
         self.physics_steps = 0
+        self.physics_s = 0.0  # wall time spent in mj_step, in [s]
         self.failure: str | None = None
         self.info: dict = {}
         self._wall = 0.0
@@ -197,7 +198,9 @@ class Episode:
         """One control period of physics; False (and :attr:`failure` set) when the physics diverged."""
         if self._live is not None:
             self._drive_human()
+        t0 = _time.perf_counter()
         mujoco.mj_step(self.model, self.data, nstep=self._n_sub)
+        self.physics_s += _time.perf_counter() - t0
         self.physics_steps += self._n_sub
         self._k += 1
         if self._k % self._record_every == 0:
@@ -471,7 +474,7 @@ class Episode:
             wall_time_s=self._wall,
             physics_steps=self.physics_steps,
             warnings=self.warnings,
-            info=dict(self.info),
+            info={**self.info, "physics_wall_s": self.physics_s},
         )
 
 

@@ -33,6 +33,7 @@ def check_my_method(capsys) -> None:
     rec = json.loads(capsys.readouterr().out)
     assert rec["success"] and rec["failure"] is None and rec["task_error_m"] < 0.01, rec
     assert rec["method"].endswith("my_method.py:NearestDemo(follow=1.0)")
+    assert 0.0 < rec["physics_wall_s"] < rec["wall_time_s"]  # the bare physics, a part of the episode's time
 
 
 CHECKS = {"tpinfer_alone.py": check_tpinfer_alone, "my_method.py": check_my_method}

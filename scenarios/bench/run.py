@@ -17,6 +17,7 @@ PARTS: tuple[tuple[str, str], ...] = (
     ("scenarios.bench.methods", "bench_methods"),
     ("scenarios.bench.recommended", "bench_recommended"),
     ("scenarios.bench.sim", "bench_sim"),
+    ("scenarios.bench.sweep", "bench_sweep"),
 )
 
 

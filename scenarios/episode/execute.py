@@ -91,6 +91,7 @@ def physical_fields(ep: EpisodeResult, demo: Demonstration, plan: RobotPlan, vid
         "sim_time_s": float(ep.sim_time_s),
         "warnings": int(ep.warnings),
         "physics_steps": int(ep.physics_steps),
+        "physics_wall_s": info.get("physics_wall_s"),
         "tracking_rmse_m": tracking_rmse(np.asarray(plan.times, dtype=np.float64),
                                          np.asarray(plan.points, dtype=np.float64), ep),
         "video": video,

@@ -23,7 +23,7 @@ import numpy as np
 from tpinfer import TPInferError, __version__
 
 #: Keys that are wall-clock measurements: the only ones that differ between two runs of one seed.
-TIMING_KEYS: frozenset[str] = frozenset({"wall_time_s", "method_fit_s", "method_predict_s"})
+TIMING_KEYS: frozenset[str] = frozenset({"wall_time_s", "method_fit_s", "method_predict_s", "physics_wall_s"})
 
 #: Keys that identify an episode of a sweep (with the sweep seed): the resume key.
 KEY_FIELDS: tuple[str, ...] = ("task", "position", "demo", "protocol", "method", "seed")
@@ -53,6 +53,7 @@ class EpisodeRecord:
         method_fit_s, method_predict_s: wall-clock time of fit / predict, in [s].
         warnings: MuJoCo warnings raised during the episode.
         physics_steps: physics steps simulated.
+        physics_wall_s: wall-clock time spent in MuJoCo's steps (the bare physics), in [s]; a timing.
         tracking_rmse_m: RMSE of the executed tracked point against the plan, in [m].
         frame_errors: ``{frame: {"position_m", "yaw_deg"}}`` of each frame the method inferred,
             against the test demonstration's true frame ({} for a method that infers none).
@@ -110,6 +111,7 @@ class EpisodeRecord:
     method_predict_s: float | None = None
     warnings: int = 0
     physics_steps: int = 0
+    physics_wall_s: float | None = None
     tracking_rmse_m: float | None = None
     frame_errors: dict[str, dict[str, float]] = field(default_factory=dict)
     unseen_frame_relations: list[list[str]] | None = None
@@ -150,7 +152,7 @@ class EpisodeRecord:
             self.unseen_frame_relations = [[str(n) for n in pair] for pair in self.unseen_frame_relations]
         for name in ("task_error_m", "rmse_m", "jerk", "tracking_rmse_m", "method_fit_s", "method_predict_s",
                      "observe", "robot_start_s", "completion_time_s", "human_idle_s", "min_human_robot_distance_m",
-                     "robot_hold_s", "phase_estimate", "robot_duration_s", "demo_robot_duration_s"):
+                     "robot_hold_s", "phase_estimate", "robot_duration_s", "demo_robot_duration_s", "physics_wall_s"):
             setattr(self, name, _finite_or_none(getattr(self, name)))
         self.sim_time_s = _finite_or_none(self.sim_time_s) or 0.0
         self.wall_time_s = _finite_or_none(self.wall_time_s) or 0.0
