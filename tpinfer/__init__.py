@@ -16,19 +16,7 @@ from tpinfer.demonstration import (
     resample,
 )
 from tpinfer.dmp_ip import DMP, DMPInteractionPrimitive
-from tpinfer.errors import (
-    DataFileError,
-    DegenerateInputError,
-    InsufficientDataError,
-    NonFiniteError,
-    NotARotationError,
-    NotFittedError,
-    ParameterError,
-    ShapeError,
-    SingularFrameError,
-    TPInferError,
-    UnknownFrameError,
-)
+from tpinfer.errors import *  # noqa: F403  (every typed error of tpinfer.errors; its __all__ lists them)
 from tpinfer.frames import Frame
 from tpinfer.metrics import event_step, jerk, rmse, task_point_error
 from tpinfer.params import Params, clone

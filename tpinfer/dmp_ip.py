@@ -342,18 +342,9 @@ class DMPInteractionPrimitive(_DMPSettings):
     (Σ_D of the human parameters).
     """
 
-    def __init__(
-        self,
-        n_basis: int = 30,
-        alpha_y: float = 25.0,
-        beta_y: float | None = None,
-        alpha_x: float = 4.0,
-        width_factor: float = 1.0,
-        ridge: float = 1e-8,
-        substeps: int = 10,
-        obs_noise: float = 1e-4,
-        cov_reg: float = 1e-4,
-    ) -> None:
+    def __init__(self, n_basis: int = 30, alpha_y: float = 25.0, beta_y: float | None = None, alpha_x: float = 4.0,
+                 width_factor: float = 1.0, ridge: float = 1e-8, substeps: int = 10, obs_noise: float = 1e-4,
+                 cov_reg: float = 1e-4) -> None:
         super().__init__(n_basis, alpha_y, beta_y, alpha_x, width_factor, ridge, substeps)
         self.obs_noise = obs_noise
         self.cov_reg = cov_reg

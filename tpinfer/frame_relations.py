@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tpinfer import kernels
-from tpinfer.frames import Frame
+from tpinfer.frames import Frame, gram
 
 #: A departure counts as unseen beyond this many times the training spread ...
 UNSEEN_FACTOR = 3.0
@@ -56,13 +56,7 @@ def _polar(X: np.ndarray, D: int) -> tuple[np.ndarray, np.ndarray]:
 
 def _orthogonal(rows: list[list[float]]) -> bool:
     """Whether ``MᵀM = I`` to 1e-9 in every entry (``rows`` the 2 x 2 or 3 x 3 matrix M), written out on floats."""
-    if len(rows) == 3:
-        (a, b, c), (d, e, f), (g, h, i) = rows
-        diag = (a * a + d * d + g * g, b * b + e * e + h * h, c * c + f * f + i * i)
-        off = (a * b + d * e + g * h, a * c + d * f + g * i, b * c + e * f + h * i)
-    else:
-        (a, b), (c, d) = rows
-        diag, off = (a * a + c * c, b * b + d * d), (a * b + c * d,)
+    diag, off = gram(rows)
     return all(abs(v - 1.0) <= 1e-9 for v in diag) and all(abs(v) <= 1e-9 for v in off)
 
 

@@ -152,16 +152,21 @@ class Frame:
         return f"Frame(A={np.array2string(self.A, precision=4)}, b={np.array2string(self.b, precision=4)})"
 
 
+def gram(rows: list[list[float]]) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """The diagonal and the upper off-diagonal entries of ``MᵀM`` of a 2 x 2 or 3 x 3 matrix M given by its ``rows``,
+    written out on Python floats (no numpy call: a frame's checks run on every frame built)."""
+    if len(rows) == 3:
+        (a, b, c), (d, e, f), (g, h, i) = rows
+        return ((a * a + d * d + g * g, b * b + e * e + h * h, c * c + f * f + i * i),
+                (a * b + d * e + g * h, a * c + d * f + g * i, b * c + e * f + h * i))
+    (a, b), (c, d) = rows
+    return (a * a + c * c, b * b + d * d), (a * b + c * d,)
+
+
 def _scaled_orthogonal(rows: list[list[float]]) -> bool:
     """Whether the 2 x 2 or 3 x 3 matrix of ``rows`` is a scaled orthogonal one, ``AᵀA = s² I`` to a relative 1e-12
     (then its condition number is 1), written out on Python floats."""
-    if len(rows) == 3:
-        (a, b, c), (d, e, f), (g, h, i) = rows
-        diag = (a * a + d * d + g * g, b * b + e * e + h * h, c * c + f * f + i * i)
-        off = (a * b + d * e + g * h, a * c + d * f + g * i, b * c + e * f + h * i)
-    else:
-        (a, b), (c, d) = rows
-        diag, off = (a * a + c * c, b * b + d * d), (a * b + c * d,)
+    diag, off = gram(rows)
     s2 = sum(diag) / len(diag)
     tol = 1e-12 * s2
     return s2 > 0.0 and all(abs(v - s2) <= tol for v in diag) and all(abs(v) <= tol for v in off)
