@@ -25,7 +25,8 @@ in its own episode.
 Run it (from the repository root) and sweep it against the recommended method::
 
     tpinfer-sim run cuppile --method examples/my_method.py:NearestDemo
-    tpinfer-sim eval --tasks cuppile --protocols test2 --methods tp-auto-rec,examples/my_method.py:NearestDemo --out out/mine
+    tpinfer-sim eval --tasks cuppile --protocols test2 \
+        --methods tp-auto-rec,examples/my_method.py:NearestDemo --out out/mine
 
 (``module:Class`` works too when the module is importable, e.g.
 ``--method examples.my_method:NearestDemo`` from the repository root.)
@@ -51,11 +52,11 @@ class NearestDemo:
     new scene.
 
     After the robot's grasp the movement is moved with the human's end point (where the human put the
-    cup: Cuppile's recording ends there; Drink's ends at the bottle put back), scaled by ``follow`` (1: the robot's target moves
-    with the human's); up to the grasp with the robot's own start frame when the task has one (its cup,
-    a known frame from the task's facts), blended into the first move between the grasp and the middle
-    of the movement. A baseline to show the interface: it knows nothing of the task's frames but their
-    names.
+    cup: Cuppile's recording ends there; Drink's ends at the bottle put back), scaled by ``follow``
+    (1: the robot's target moves with the human's); up to the grasp with the robot's own start frame
+    when the task has one (its cup, a known frame from the task's facts), blended into the first move
+    between the grasp and the middle of the movement. A baseline to show the interface: it knows
+    nothing of the task's frames but their names.
     """
 
     def __init__(self, follow: float = 1.0) -> None:
