@@ -122,6 +122,9 @@ def test_auto_chooses_the_estimator_of_lower_leave_one_out_frame_error_both_ways
         assert fixed.model.robot_frames == auto.model.robot_frames
     fixed.model.human_frames, fixed.model.robot_frames = auto.model.human_frames, auto.model.robot_frames
     fixed.model.reg = auto.model.reg_  # tp-auto's λ (chosen with the estimator), given
+    held = auto.model.held_yaw_choice_ is None or auto.model.held_yaw_choice_["held"]
+    fixed.model.set_params(align_robot=auto.model.align_robot, held_yaw_choice="fixed",
+                           held_yaw=auto.model.held_yaw if held else None)  # the same alignment and held yaw
     a, b = auto.predict(test, known), fixed.fit(train).predict(test, known)
     assert np.array_equal(a.robot, b.robot)
 

@@ -10,13 +10,14 @@ from pathlib import Path
 
 import pytest
 
+from scenarios.episode import TIMING_KEYS
 from scenarios.sweep import plan_sweep, run_sweep
 from scenarios.sweep.isolation import group_members
 
 HERE = Path(__file__).resolve().parent
 F = str(HERE / "fixtures" / "faulty_methods.py")
 BAD = [f"{F}:{name}" for name in ("MutatesItsInputs", "ChangesFolder", "LeavesThread", "SpawnsProcess")]
-SKIP = {"wall_time_s", "method_fit_s", "method_predict_s", "code_version"}
+SKIP = {*TIMING_KEYS, "code_version"}
 
 
 def _oracle(results):

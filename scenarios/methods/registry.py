@@ -94,8 +94,13 @@ def register_method(name: str, estimator: str, params: Mapping[str, Any] | None 
 
 _TP = "tpinfer:TPInference"
 _TP_EM = "tpinfer:TPInferenceEM"
-_PLANAR_AUTO = {"planar_axis": "z", "reg": "auto"}
-_AUTO = {**_PLANAR_AUTO, "frame_fit": "auto", "reg_score": "frames", "loo_folds": 12}
+#: Yaw-only frames, λ chosen in fit; a yaw-symmetric object's yaw held or inferred as the training demonstrations
+#: show better (TPInference(held_yaw_choice="auto"): Drink's cup is better inferred, 0.9 against 8.6 mm median at
+#: the task point, Cuppile's better held, 0.5 against 1.9 mm; development seeds 0-1, Test 2, no physics).
+_PLANAR_AUTO = {"planar_axis": "z", "reg": "auto", "held_yaw_choice": "auto"}
+#: tp-auto's choices by leave-one-out frame scores (at most 12 folds), the robot's movements aligned at their gripper
+#: events (tpinfer.event_align: on drawn layouts the grasp otherwise closes 7 cm above the cup, Cuppile, seed 102).
+_AUTO = {**_PLANAR_AUTO, "frame_fit": "auto", "reg_score": "frames", "loo_folds": 12, "align_robot": "gripper"}
 
 register_method("tp-auto-rec", _TP_EM, {**_AUTO, "unseen_relations": "reconcile"}, recommended=True,
                 color="darkorange", help="tp-auto, with frame pairs that training never showed reconciled step by step")
