@@ -1,5 +1,6 @@
 """The parts of a plan's execution, each testable alone (no MuJoCo calls; ``Episode.execute`` joins them).
 
+- :func:`held_floor`: the plan's points, lifted where a held object would go into the table;
 - :func:`control_targets`: a validated plan resampled at the control rate,
   with its tracked-site positions and top-down rotations (the yaw policy);
 - :func:`add_approach`: a straight approach move from the site to the first target;
@@ -21,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sim.constants import TABLE_TOP_Z
 from sim.robot import face_base_yaw, top_down_rotation
 
 #: IK error (IK model's site vs. target) above which the IK counts as not following, in [m].
@@ -42,6 +44,38 @@ PRESHAPE_BLEND = 0.01
 
 #: Column scales turning the pinch frame into the mounted pen's frame (half a turn about x).
 FLIP_YZ = np.array([1.0, -1.0, -1.0])
+
+
+def held_floor(points: np.ndarray, gripper: np.ndarray, clearance: float | None,
+               table_z: float = TABLE_TOP_Z) -> tuple[np.ndarray, float]:
+    """The plan's (T, 3) points with z at least ``table_z + clearance`` where the gripper is closed.
+
+    A controller's guard, the same for every plan of a task (``RobotPlan.held_clearance``): while
+    the fingers hold an object, the object's lowest point, ``clearance`` [m] below the tracked
+    point, is kept at or above the table top ``table_z`` [m] by raising the target; the fingers
+    cannot push the held object into the table. It reads no target position: the floor is the
+    table's height and the held object's declared size. Where a prediction dips the carry into the
+    table (the product of Gaussians after the grasp, ``studies/test3_drawn_3132/carry_dip.py``) the
+    hand holds its height instead; elsewhere the points are returned unchanged.
+
+    Args:
+        points: (T, 3) tracked-point targets, in [m].
+        gripper: (T,) gripper command; >= 0.5 is closed.
+        clearance: the held object's lowest point below the tracked point, in [m], or None (no guard).
+        table_z: the table top's height, in [m].
+    Returns:
+        the points (a copy where any was raised) and the largest raise, in [m] (0.0: unchanged).
+    """
+    if clearance is None:
+        return points, 0.0
+    floor = table_z + float(clearance)
+    low = (np.asarray(gripper) >= 0.5) & (points[:, 2] < floor)
+    if not low.any():
+        return points, 0.0
+    lift = float((floor - points[low, 2]).max())
+    out = points.copy()
+    out[low, 2] = floor
+    return out, lift
 
 
 @dataclass(frozen=True)
@@ -294,6 +328,7 @@ __all__ = [
     "InHandCompensation",
     "PlanRecorder",
     "TrackingMonitor",
+    "held_floor",
     "add_approach",
     "control_targets",
     "plan_rotations",

@@ -37,6 +37,7 @@ from sim.control import (
     TrackingMonitor,
     add_approach,
     control_targets,
+    held_floor,
 )
 from sim.errors import SimError
 from sim.human import HumanPlayer
@@ -309,8 +310,10 @@ class Episode:
 
         The tracked site gets ``plan.points`` (interpolated at the control rate;
         plus ``held_offset`` for ``site="held"``) with a top-down orientation
-        whose yaw follows ``plan.yaw`` (:func:`sim.control.control_targets`).
-        When the first target is more than 5 mm from the site, a straight
+        whose yaw follows ``plan.yaw`` (:func:`sim.control.control_targets`);
+        with ``plan.held_clearance`` a held object is kept above the table top
+        (:func:`sim.control.held_floor`; the largest raise in
+        ``info["held_floor_lift_m"]``). When the first target is more than 5 mm from the site, a straight
         approach move at 0.2 m/s comes first (:func:`sim.control.add_approach`).
         While the gripper is open the fingers go to ``FINGER_OPEN`` (fully
         open) or, with ``plan.open_aperture``, to the pre-shape angle
@@ -323,6 +326,8 @@ class Episode:
         times, points, gripper = validate_plan(plan, self.scene)
         if self.failure is not None:
             return
+        points, lift = held_floor(points, gripper, plan.held_clearance if plan.site == "held" else None)
+        self.info["held_floor_lift_m"] = lift
         fingers = self._finger_controller(plan)
         self.info["finger_open_rad"] = fingers.open_angle
         site_name = {"tool": _scene.TOOL_SITE, "pinch": _scene.PINCH_SITE, "held": _scene.GRASP_SITE}[plan.site]
@@ -501,6 +506,11 @@ def validate_plan(plan: RobotPlan, scene: SceneSpec) -> tuple[np.ndarray, np.nda
     ):
         raise SimError(f"RobotPlan.open_aperture must be None or a clearance radius > 0 in [m], "
                        f"got {plan.open_aperture!r}")
+    if plan.held_clearance is not None and not (
+        isinstance(plan.held_clearance, (int, float, np.floating)) and math.isfinite(plan.held_clearance)
+        and plan.held_clearance >= 0
+    ):
+        raise SimError(f"RobotPlan.held_clearance must be None or a height >= 0 in [m], got {plan.held_clearance!r}")
     if isinstance(plan.yaw, str):
         if plan.yaw != "face_base":
             raise SimError(f"RobotPlan.yaw must be 'face_base' or an angle in [rad], got {plan.yaw!r}")

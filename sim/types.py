@@ -130,6 +130,13 @@ class RobotPlan:
             instead of opening fully (8.5 cm at ``sim.scene.FINGER_OPEN``).
             None (default): fully open. A property of the controller, the same
             for every plan of a task; it uses no target position.
+        held_clearance: declared size of the held object: its lowest point below
+            the tracked point, in [m] (a held cup's half height). While the
+            gripper command is closed the controller keeps the tracked point at
+            least this far above the table top, so the fingers never push the
+            held object into the table (:func:`sim.control.held_floor`). None
+            (default): no such guard. A property of the controller, the same for
+            every plan of a task; it uses no target position.
     """
 
     times: np.ndarray
@@ -140,6 +147,7 @@ class RobotPlan:
     yaw: str | float = "face_base"
     compensate_in_hand: bool = False
     open_aperture: float | None = None
+    held_clearance: float | None = None
 
 
 @dataclass

@@ -158,3 +158,16 @@ def test_recorder_samples_after_the_approach_every_few_steps():
     np.testing.assert_allclose(rec.ee[0], [0.1, 0.2, 0.78])
     np.testing.assert_allclose(rec.trace[0], [0.1, 0.2, 0.8])
     assert rec.ee_times == [0.5] and rec.contact == [True]
+
+
+def test_held_floor_raises_only_closed_samples_below_the_table_by_the_clearance():
+    p = np.array([[0.1, 0.0, 0.70], [0.1, 0.0, 0.78], [0.1, 0.0, 0.70], [0.1, 0.0, 0.90]])
+    g = np.array([0.0, 1.0, 1.0, 1.0])
+    out, lift = C.held_floor(p, g, 0.045, table_z=0.75)
+    assert out[:, 2].tolist() == pytest.approx([0.70, 0.795, 0.795, 0.90])  # open sample 0 untouched
+    assert lift == pytest.approx(0.095)
+    assert out[:, :2].tolist() == p[:, :2].tolist() and p[2, 2] == 0.70  # x, y kept; the input not changed
+    same, none = C.held_floor(p, g, None)
+    assert same is p and none == 0.0
+    above, zero = C.held_floor(p + [0.0, 0.0, 0.2], g, 0.045, table_z=0.75)
+    assert zero == 0.0 and np.array_equal(above, p + [0.0, 0.0, 0.2])

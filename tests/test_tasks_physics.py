@@ -10,7 +10,8 @@ pre-shaped (``Drink.open_aperture``), so misses along the fingers' closing
 line and diagonally, which the fully open hand swept in and lifted, now fail;
 a miss towards the base, about 120-180 deg from the outward direction,
 still ends in a two-finger pinch (fingers 1 and 3) that lifts the cup, but
-3-4.6 cm off the grasp axis, so ``held_centred`` fails it.
+3-4.6 cm off the grasp axis, so ``held_centred`` fails it. The held cup kept above the table
+(``held_clearance``): a carry that dips 6 cm after the grasp fails without the guard, succeeds with it.
 """
 
 import numpy as np
@@ -121,3 +122,24 @@ def test_drink_miss_towards_the_base_is_lifted_off_centre_and_fails(angle):
     res = execute_trajectory(task, demo, shifted, demo.gripper, seed=0)
     assert not res.success, res.predicates
     assert not res.predicates["centred_in_hand"]
+
+
+def _dipped(demo, depth, steps=40):
+    """The demo's robot path dipped ``depth`` [m] (a sin² bump) over the ``steps`` after the close."""
+    r = demo.robot.copy()
+    i = int(np.argmax(demo.gripper >= 0.5))
+    r[i:i + steps, 2] -= depth * np.sin(np.linspace(0.0, np.pi, steps)) ** 2
+    return r
+
+
+def test_tower_a_carry_dipped_into_the_table_fails_and_the_held_floor_keeps_it():
+    """The measured failure of drawn layouts (``studies/test3_drawn_3132``): the path dips after the close."""
+    task, demo = _demo("tower", 2, 3)
+    assert task.held_clearance == pytest.approx(0.045)
+    guarded = execute_trajectory(task, demo, _dipped(demo, 0.06), demo.gripper, seed=0)
+    assert guarded.success, guarded.predicates
+    assert guarded.info["held_floor_lift_m"] == pytest.approx(0.06, abs=2e-3)
+    task.held_clearance = None
+    bare = execute_trajectory(task, demo, _dipped(demo, 0.06), demo.gripper, seed=0)
+    assert not bare.success and not bare.predicates["bridging"], bare.predicates
+    assert bare.info["held_floor_lift_m"] == 0.0

@@ -78,8 +78,8 @@ def execute_trajectory(task: Any, demo: Demonstration, robot: np.ndarray, grippe
 
 def physical_fields(ep: EpisodeResult, demo: Demonstration, plan: RobotPlan, video: str | None) -> dict[str, Any]:
     """The physical fields of a record from an executed ``plan``: ``success``, ``predicates`` (with the safety
-    predicate), ``failure``, ``sim_time_s``, ``warnings``, ``physics_steps``, ``tracking_rmse_m``, ``video`` and
-    the fluency of :func:`fluency_fields`."""
+    predicate), ``failure``, ``sim_time_s``, ``warnings``, ``physics_steps``, ``tracking_rmse_m``,
+    ``held_floor_lift_m``, ``video`` and the fluency of :func:`fluency_fields`."""
     preds = {str(k): bool(v) for k, v in dict(ep.predicates).items()}
     info = dict(getattr(ep, "info", {}) or {})
     if "human_contact_s" in info:  # the episode measured the human-robot distance (sim.safety)
@@ -94,6 +94,7 @@ def physical_fields(ep: EpisodeResult, demo: Demonstration, plan: RobotPlan, vid
         "physics_wall_s": info.get("physics_wall_s"),
         "tracking_rmse_m": tracking_rmse(np.asarray(plan.times, dtype=np.float64),
                                          np.asarray(plan.points, dtype=np.float64), ep),
+        "held_floor_lift_m": info.get("held_floor_lift_m"),
         "video": video,
         **fluency_fields(info, demo),
     }

@@ -55,6 +55,8 @@ class EpisodeRecord:
         physics_steps: physics steps simulated.
         physics_wall_s: wall-clock time spent in MuJoCo's steps (the bare physics), in [s]; a timing.
         tracking_rmse_m: RMSE of the executed tracked point against the plan, in [m].
+        held_floor_lift_m: how far the controller raised the plan to keep the held object above the
+            table top (``sim.control.held_floor``), in [m]: 0.0 the plan untouched; None: not executed.
         frame_errors: ``{frame: {"position_m", "yaw_deg"}}`` of each frame the method inferred,
             against the test demonstration's true frame ({} for a method that infers none).
         unseen_frame_relations: the pairs ``[first, second]`` of the method's robot-model frames that
@@ -113,6 +115,7 @@ class EpisodeRecord:
     physics_steps: int = 0
     physics_wall_s: float | None = None
     tracking_rmse_m: float | None = None
+    held_floor_lift_m: float | None = None
     frame_errors: dict[str, dict[str, float]] = field(default_factory=dict)
     unseen_frame_relations: list[list[str]] | None = None
     video: str | None = None
@@ -150,9 +153,10 @@ class EpisodeRecord:
         self.predicates = {str(k): bool(v) for k, v in dict(self.predicates).items()}
         if self.unseen_frame_relations is not None:
             self.unseen_frame_relations = [[str(n) for n in pair] for pair in self.unseen_frame_relations]
-        for name in ("task_error_m", "rmse_m", "jerk", "tracking_rmse_m", "method_fit_s", "method_predict_s",
-                     "observe", "robot_start_s", "completion_time_s", "human_idle_s", "min_human_robot_distance_m",
-                     "robot_hold_s", "phase_estimate", "robot_duration_s", "demo_robot_duration_s", "physics_wall_s"):
+        for name in ("task_error_m", "rmse_m", "jerk", "tracking_rmse_m", "held_floor_lift_m", "method_fit_s",
+                     "method_predict_s", "observe", "robot_start_s", "completion_time_s", "human_idle_s",
+                     "min_human_robot_distance_m", "robot_hold_s", "phase_estimate", "robot_duration_s",
+                     "demo_robot_duration_s", "physics_wall_s"):
             setattr(self, name, _finite_or_none(getattr(self, name)))
         self.sim_time_s = _finite_or_none(self.sim_time_s) or 0.0
         self.wall_time_s = _finite_or_none(self.wall_time_s) or 0.0

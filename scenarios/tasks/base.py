@@ -149,6 +149,10 @@ class ViaPointTask(Task):
             (``sim.types.RobotPlan.open_aperture``: clearance radius about the
             grasp axis, in [m]), the same for the oracle and every method; None
             opens the hand fully.
+        held_clearance: the robot's held object's lowest point below the tracked
+            point, in [m] (``sim.types.RobotPlan.held_clearance``: the controller
+            keeps the held object above the table top), the same for the oracle
+            and every method; None: no such guard.
     """
 
     setups: tuple = DEFAULT_SETUPS
@@ -159,6 +163,7 @@ class ViaPointTask(Task):
     tool: str | None = None
     withdraw_s: float = 0.8
     open_aperture: float | None = None
+    held_clearance: float | None = None
 
     def __init_subclass__(cls, **kwargs) -> None:
         """``n_positions`` follows from ``setups`` (one source of truth); a contradicting one is a bug."""
@@ -255,7 +260,8 @@ class ViaPointTask(Task):
         inst = instance_of(demo)
         times = np.linspace(0.0, duration, robot.shape[0])
         return RobotPlan(times=times, points=robot, gripper=np.clip(gripper, 0.0, 1.0), site=inst.site,
-                         held_offset=inst.held_offset, open_aperture=self.open_aperture)
+                         held_offset=inst.held_offset, open_aperture=self.open_aperture,
+                         held_clearance=self.held_clearance if inst.site == "held" else None)
 
     def task_point(self, demo: Demonstration) -> int:
         return instance_of(demo).task_point

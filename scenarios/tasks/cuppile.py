@@ -40,6 +40,9 @@ class Cuppile(ViaPointTask):
 
     name = "cuppile"
     yaw_spread = 0.35
+    #: The robot's cup's lowest point below its centre, in [m]: the controller keeps the held cup above
+    #: the table top (``sim.types.RobotPlan.held_clearance``).
+    held_clearance = D.CUP.centre
     # recordings (tpinfer-sim import): the human carries cup_h, the robot piles cup_r on it; the task
     # point is the robot's release, after which the gripper needs its time to open
     recording = RecordingSpec(

@@ -81,6 +81,9 @@ class Drink(ViaPointTask):
     #: The open hand is pre-shaped to clear the cup by 1.2 cm (finger angle 0.65 rad instead of fully
     #: open: 8.5 cm, which sweeps in and lifts a cup missed by 4.5 cm along the fingers' closing line).
     open_aperture = D.CUP.radius + APERTURE_MARGIN
+    #: The robot's cup's lowest point below its centre, in [m]: the controller keeps the held cup above
+    #: the table top (``sim.types.RobotPlan.held_clearance``).
+    held_clearance = D.CUP.centre
     # recordings: the human carries the bottle (its tilt from its orientation: a rigid body or three
     # markers), pours into the cup; the robot grasps the cup (the task point) and keeps holding it
     recording = RecordingSpec(

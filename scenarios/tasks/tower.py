@@ -48,6 +48,9 @@ class Tower(ViaPointTask):
     name = "tower"
     yaw_offset = 0.5 * np.pi
     yaw_spread = 0.6
+    #: The robot's cup's lowest point below its centre, in [m]: the controller keeps the held cup above
+    #: the table top (``sim.types.RobotPlan.held_clearance``).
+    held_clearance = D.CUP.centre
     # recordings: the human carries the two inverted tapered cups (events human_grasp1/2, human_release1/2),
     # the robot bridges them with cup_r; frames cup1, cup2 sit where the cups end up
     recording = RecordingSpec(
