@@ -1,5 +1,6 @@
 """The robot's plan takes nothing of the test episode but the human's movement: its duration is the method's or
-the training mean, never the test demonstration's."""
+the training mean, never the test demonstration's; no step of it is faster than the training demonstrations'
+peak speed."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import pytest
 
 import scenarios.episode.execute
 from scenarios import episode
-from scenarios.episode.plan import plan_duration
+from scenarios.episode.plan import peak_speed, plan_duration, speed_limited, training_peak_speed
 from scenarios.layout.instance import instance_of
 from scenarios.methods import make_method
 from sim.types import EpisodeResult
@@ -88,3 +89,45 @@ def test_a_plan_never_runs_faster_than_the_demonstrations_pace():
     d_long, src_long = plan_duration(long, train)
     assert src_long == "pace" and d_long > 1.8 * mean
     assert plan_duration(short, train) == (pytest.approx(mean), "mean")
+
+
+def _plan(points, duration):
+    from sim.types import RobotPlan
+    points = np.asarray(points, dtype=float)
+    return RobotPlan(times=np.linspace(0.0, duration, len(points)), points=points, gripper=np.zeros(len(points)))
+
+
+def test_the_speed_limit_stretches_only_the_steps_faster_than_training_and_keeps_the_points():
+    pts = np.zeros((5, 3))
+    pts[:, 0] = [0.0, 0.1, 0.2, 0.8, 0.9]  # the step 0.2 -> 0.8 m jumps
+    plan = _plan(pts, 4.0)  # 1 s a step: 0.1, 0.1, 0.6, 0.1 m/s
+    limited, added = speed_limited(plan, 0.2)
+    assert np.diff(limited.times).tolist() == pytest.approx([1.0, 1.0, 3.0, 1.0])
+    assert added == pytest.approx(2.0) and limited.times[-1] == pytest.approx(6.0)
+    assert np.array_equal(limited.points, plan.points) and np.array_equal(limited.gripper, plan.gripper)
+    same, zero = speed_limited(plan, 0.6)
+    assert same is plan and zero == 0.0
+    unlimited, none = speed_limited(plan, None)
+    assert unlimited is plan and none == 0.0
+
+
+def test_the_training_peak_speed_is_the_fastest_demonstrations_at_their_own_durations():
+    task = episode.resolve_task("cuppile")
+    train, _ = episode.episode_split(task, 2, 4, "test2", 0)
+    speeds = [peak_speed(d.robot, instance_of(d).robot_duration) for d in train]
+    assert training_peak_speed(train) == max(speeds)
+    assert 0.2 < max(speeds) < 0.5  # a human-like robot movement [m/s]
+    slow = [_with_robot_duration(d, 2 * instance_of(d).robot_duration) for d in train]
+    assert training_peak_speed(slow) == pytest.approx(max(speeds) / 2)
+
+
+def test_the_record_carries_the_plans_duration_after_the_speed_limit(captured):
+    task = episode.resolve_task("cuppile")
+    train, test = episode.episode_split(task, 2, 4, "test2", 0)
+    bound = make_method("tp-planar", task, seed=1).fit(train)
+    fields = episode.offline_fields(task, bound, train, test, episode.known_frames(task, test))
+    (plan,) = captured
+    assert fields["robot_duration_s"] == pytest.approx(plan.times[-1])
+    assert fields["plan_slowed_s"] >= 0.0
+    steps = np.linalg.norm(np.diff(plan.points, axis=0), axis=1) / np.diff(plan.times)
+    assert steps.max() <= training_peak_speed(train) * (1 + 1e-9)

@@ -45,7 +45,7 @@ import numpy as np
 
 from scenarios.episode import execute
 from scenarios.episode.execute import physical_fields
-from scenarios.episode.plan import plan_duration
+from scenarios.episode.plan import plan_duration, speed_limited, training_peak_speed
 from scenarios.episode.record import failure_reason
 from scenarios.episode.score import prediction_fields
 from scenarios.layout.instance import robot_duration
@@ -224,10 +224,18 @@ def _predict(bound: BoundMethod, test: Demonstration, known: dict[str, Frame], t
 
 
 def _plan(t: Task, test: Demonstration, train: list, pred: Prediction, t_obs: float, prefix_path: np.ndarray
+          ) -> tuple[RobotPlan, float, float]:
+    """The first prediction's plan (its duration from :func:`scenarios.episode.plan.plan_duration`, its steps
+    limited to the training's peak speed: :func:`scenarios.episode.plan.speed_limited`) with its wait
+    (:func:`hold_for_human`), the wait [s] and the seconds the speed limit added."""
+    plan, slowed = speed_limited(t.robot_plan(pred.robot, pred.gripper, test, plan_duration(pred, train)[0]),
+                                 training_peak_speed(train))
+    return (*_held(t, pred, t_obs, prefix_path, plan, train), slowed)
+
+
+def _held(t: Task, pred: Prediction, t_obs: float, prefix_path: np.ndarray, plan: RobotPlan, train: list
           ) -> tuple[RobotPlan, float]:
-    """The first prediction's plan (its duration from :func:`scenarios.episode.plan.plan_duration`) with its wait
-    (:func:`hold_for_human`), and the wait [s]."""
-    plan = t.robot_plan(pred.robot, pred.gripper, test, plan_duration(pred, train)[0])
+    """The plan with its wait for the human (:func:`hold_for_human`, :func:`hold_for_predicted_hand`), and the wait."""
     path = (pred.info or {}).get("human")
     phase = (pred.info or {}).get("phase")
     t_end = predicted_human_end(pred, t_obs, train)
@@ -274,7 +282,8 @@ def online_fields(t: Task, bound: BoundMethod, train: list[Demonstration], test:
                float(phase), robot_duration_s=duration, robot_duration_source=source,
                demo_robot_duration_s=robot_duration(test))
     try:
-        plan, hold = _plan(t, test, train, pred, t_obs, human_prefix(test, t_obs, PARTIAL_RATE_HZ))
+        plan, hold, slowed = _plan(t, test, train, pred, t_obs, human_prefix(test, t_obs, PARTIAL_RATE_HZ))
+        out.update(robot_duration_s=duration + slowed, plan_slowed_s=slowed)
         updates = _updates(bound, test, known, t_obs, replan_hz)
         plan = replanned(plan, t_obs, updates) if updates else plan
     except TPInferError as exc:

@@ -31,7 +31,7 @@ import numpy as np
 
 from scenarios.episode import execute, online
 from scenarios.episode.execute import physical_fields
-from scenarios.episode.plan import plan_duration
+from scenarios.episode.plan import plan_duration, speed_limited, training_peak_speed
 from scenarios.episode.record import EpisodeRecord, code_version, failure_reason
 from scenarios.episode.score import prediction_fields, scores
 from scenarios.episode.spec import (
@@ -113,7 +113,9 @@ def offline_fields(task: Task, bound: BoundMethod, train: list[Demonstration], t
            "robot_duration_s": duration, "robot_duration_source": source,
            "demo_robot_duration_s": robot_duration(test)}
     try:
-        plan = task.robot_plan(pred.robot, pred.gripper, test, duration)
+        plan, slowed = speed_limited(task.robot_plan(pred.robot, pred.gripper, test, duration),
+                                     training_peak_speed(train))
+        out.update(robot_duration_s=duration + slowed, plan_slowed_s=slowed)
         ep = execute.execute_with_video(task, test, plan, video, observers, settle_s=1.0)
     except TPInferError as exc:  # a bad trajectory, an unreachable target
         return {**out, "success": False, "failure": failure_reason("planning failed", exc)}

@@ -1,4 +1,4 @@
-"""The duration of the robot's plan: the method's own, else from the training demonstrations, never the test's.
+"""The timing of the robot's plan: the method's own, else from the training demonstrations, never the test's.
 
 Nothing of the test demonstration but the human's movement and the known
 frames reaches the plan (DESIGN.md, "What a verdict must satisfy"). The
@@ -20,16 +20,27 @@ measured against the mean on tp-planar's predictions (seed 1, positions 1, 3, 5,
 the prediction is poor (Test 3), shortening plans too. The record carries the plan's duration
 (``robot_duration_s``), its source (``robot_duration_source``) and, for comparison only, the
 demonstration's (``demo_robot_duration_s``).
+
+The pace holds over the whole path, not over each part of it: where the product of Gaussians hands
+over between frames within a few steps, a prediction jumps, and on drawn layouts such plans moved
+at 0.66-1.23 m/s where no training demonstration moved faster than 0.38 m/s, and the arm's IK lost
+them (``studies/test3_drawn_3334/ik_paths.py``). So the plan's steps are timed last by
+:func:`speed_limited`: a step faster than the fastest training demonstration's peak speed
+(:func:`training_peak_speed`, each at its own duration) is stretched to it; the others keep their
+time. The record's ``robot_duration_s`` is the plan's duration after it, and ``plan_slowed_s``
+what it added.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 
 from scenarios.layout.instance import robot_duration
+from sim.types import RobotPlan
 from tpinfer import Demonstration, Prediction
 
 #: The sources of a plan's duration.
@@ -62,4 +73,34 @@ def plan_duration(prediction: Prediction, train: Sequence[Demonstration]) -> tup
     return mean, "mean"
 
 
-__all__ = ["DURATION_SOURCES", "path_length", "plan_duration"]
+def peak_speed(points: np.ndarray, duration: float) -> float:
+    """The largest speed of a (T, D) path played at uniform steps over ``duration`` [s], in [m/s]."""
+    steps = np.linalg.norm(np.diff(np.asarray(points, dtype=np.float64), axis=0), axis=1)
+    return float(steps.max() * len(steps) / duration) if steps.size else 0.0
+
+
+def training_peak_speed(train: Sequence[Demonstration]) -> float | None:
+    """The fastest any training demonstration's robot moved, each at its own duration, in [m/s] (None: none moved)."""
+    speeds = [peak_speed(d.robot, robot_duration(d)) for d in train]
+    top = max(speeds, default=0.0)
+    return top if top > 0 else None
+
+
+def speed_limited(plan: RobotPlan, v_max: float | None) -> tuple[RobotPlan, float]:
+    """The plan with every step faster than ``v_max`` [m/s] stretched to it, and the seconds that added.
+
+    Only the times change, never the points or the gripper schedule (module docstring). ``v_max``
+    None: the plan unchanged.
+    """
+    if v_max is None:
+        return plan, 0.0
+    times = np.asarray(plan.times, dtype=np.float64)
+    dt = np.diff(times)
+    need = np.linalg.norm(np.diff(np.asarray(plan.points, dtype=np.float64), axis=0), axis=1) / float(v_max)
+    if not (need > dt * (1.0 + 1e-9)).any():  # (at the limit to rounding: unchanged)
+        return plan, 0.0
+    stretched = np.concatenate([times[:1], times[0] + np.cumsum(np.maximum(dt, need))])
+    return replace(plan, times=stretched), float(stretched[-1] - times[-1])
+
+
+__all__ = ["DURATION_SOURCES", "path_length", "peak_speed", "plan_duration", "speed_limited", "training_peak_speed"]

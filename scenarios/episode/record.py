@@ -85,6 +85,9 @@ class EpisodeRecord:
             own, or the training demonstrations' mean or pace; never the test demonstration's).
         robot_duration_source: where it came from: ``"method"``, ``"mean"`` or ``"pace"``
             (``"demonstration"`` for ``execute``, which plays a given trajectory over the demonstration's own).
+        plan_slowed_s: the seconds the speed limit added to the plan (its steps faster than the training
+            demonstrations' peak speed stretched to it: ``scenarios.episode.plan.speed_limited``), included in
+            ``robot_duration_s``; 0.0 none; None where no plan was made.
         demo_robot_duration_s: the test demonstration's own robot duration, in [s] (for comparison only).
         layout: the test demonstration's table layout (:meth:`scenarios.layout.setups.Setup.to_dict`: seats,
             the robot's cup spot, the placement region), or None where the episode did not get that far.
@@ -134,6 +137,7 @@ class EpisodeRecord:
     predictions: int | None = None
     robot_duration_s: float | None = None
     robot_duration_source: str | None = None
+    plan_slowed_s: float | None = None
     demo_robot_duration_s: float | None = None
     layout: dict[str, Any] | None = None
     method_params: dict[str, Any] | None = None
@@ -156,7 +160,7 @@ class EpisodeRecord:
         for name in ("task_error_m", "rmse_m", "jerk", "tracking_rmse_m", "held_floor_lift_m", "method_fit_s",
                      "method_predict_s", "observe", "robot_start_s", "completion_time_s", "human_idle_s",
                      "min_human_robot_distance_m", "robot_hold_s", "phase_estimate", "robot_duration_s",
-                     "demo_robot_duration_s", "physics_wall_s"):
+                     "demo_robot_duration_s", "plan_slowed_s", "physics_wall_s"):
             setattr(self, name, _finite_or_none(getattr(self, name)))
         self.sim_time_s = _finite_or_none(self.sim_time_s) or 0.0
         self.wall_time_s = _finite_or_none(self.wall_time_s) or 0.0

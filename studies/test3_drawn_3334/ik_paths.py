@@ -1,4 +1,4 @@
-"""Where the recommended method's plan loses the arm on drawn layouts: the predicted path's speed and its nearness to the base.
+"""Where the recommended method's plan loses the arm on drawn layouts: its speed and its nearness to the base.
 
     python studies/test3_drawn_3334/ik_paths.py [--layouts cuppile:33:1,cuppile:33:2,drink:34:5,tower:33:1]
         [--method tp-auto-rec]
@@ -6,7 +6,8 @@
 For every Test 3 episode of the named drawn layouts (``TASK:SEED:POSITION``, from ``layouts/``), fits
 the method on the other layouts and predicts as the episode did
 (:func:`scenarios.episode.fit_and_predict`, no physics), times it as the plan is timed
-(:func:`scenarios.episode.plan.plan_duration`) and prints, beside the stored record's outcome: the
+(:func:`scenarios.episode.plan.plan_duration`; the per-step speed limit that this study led to,
+:func:`scenarios.episode.plan.speed_limited`, is not applied: the plan as this study ran it) and prints, beside the stored record's outcome: the
 plan's peak speed [m/s] with its step, the training demonstrations' peak robot speed at their own
 timing [m/s], and the predicted path's least horizontal distance from the robot base's axis [m]
 (the IK's arm folds near it). A plan faster than anything training showed, or one that passes
