@@ -5,11 +5,11 @@
 
 For every Test 3 episode of the named drawn layouts (``TASK:SEED:POSITION``, from ``layouts/``), fits
 the method on the other layouts and predicts as the episode did
-(:func:`scenarios.episode.fit_and_predict`, no physics), times it as the plan is timed
-(:func:`scenarios.episode.plan.plan_duration`; the per-step speed limit that this study led to,
-:func:`scenarios.episode.plan.speed_limited`, is not applied: the plan as this study ran it) and prints, beside the stored record's outcome: the
-plan's peak speed [m/s] with its step, the training demonstrations' peak robot speed at their own
-timing [m/s], and the predicted path's least horizontal distance from the robot base's axis [m]
+(:func:`scenarios.episode.fit_and_predict`, no physics), times it as this study's plans were timed
+(:func:`scenarios.episode.plan.plan_duration`, without the per-step speed limit that this study led
+to, :func:`scenarios.episode.plan.speed_limited`) and prints, beside the stored record's outcome:
+the plan's peak speed [m/s] with its step, the training demonstrations' peak robot speed at their
+own timing [m/s], and the predicted path's least horizontal distance from the robot base's axis [m]
 (the IK's arm folds near it). A plan faster than anything training showed, or one that passes
 near the base, is what the arm's IK cannot follow.
 """
