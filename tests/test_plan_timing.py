@@ -11,6 +11,7 @@ import pytest
 
 import scenarios.episode.execute
 from scenarios import episode
+from scenarios.episode.online import online_fields
 from scenarios.episode.plan import peak_speed, plan_duration, speed_limited, training_peak_speed
 from scenarios.layout.instance import instance_of
 from scenarios.methods import make_method
@@ -130,4 +131,16 @@ def test_the_record_carries_the_plans_duration_after_the_speed_limit(captured):
     assert fields["robot_duration_s"] == pytest.approx(plan.times[-1])
     assert fields["plan_slowed_s"] >= 0.0
     steps = np.linalg.norm(np.diff(plan.points, axis=0), axis=1) / np.diff(plan.times)
+    assert steps.max() <= training_peak_speed(train) * (1 + 1e-9)
+
+
+def test_an_online_plan_blended_from_later_predictions_keeps_the_speed_limit(captured):
+    task = episode.resolve_task("cuppile")
+    train, test = episode.episode_split(task, 2, 4, "test2", 0)
+    bound = make_method("tp-planar", task, seed=1).fit(train)
+    fields = online_fields(task, bound, train, test, episode.known_frames(task, test), 0.7, 2.0)
+    (plan,) = captured
+    assert fields["predictions"] > 1 and fields["plan_slowed_s"] >= 0.0
+    moving = np.diff(plan.times) > 0
+    steps = np.linalg.norm(np.diff(plan.points, axis=0), axis=1)[moving] / np.diff(plan.times)[moving]
     assert steps.max() <= training_peak_speed(train) * (1 + 1e-9)

@@ -283,9 +283,11 @@ def online_fields(t: Task, bound: BoundMethod, train: list[Demonstration], test:
                demo_robot_duration_s=robot_duration(test))
     try:
         plan, hold, slowed = _plan(t, test, train, pred, t_obs, human_prefix(test, t_obs, PARTIAL_RATE_HZ))
-        out.update(robot_duration_s=duration + slowed, plan_slowed_s=slowed)
         updates = _updates(bound, test, known, t_obs, replan_hz)
-        plan = replanned(plan, t_obs, updates) if updates else plan
+        if updates:  # the blended predictions are held to the same speed limit (it only ever slows the plan)
+            plan, more = speed_limited(replanned(plan, t_obs, updates), training_peak_speed(train))
+            slowed += more
+        out.update(robot_duration_s=duration + slowed, plan_slowed_s=slowed)
     except TPInferError as exc:
         return {**out, "success": False, "failure": failure_reason("planning failed", exc)}
     out.update(robot_hold_s=hold, predictions=1 + len(updates))

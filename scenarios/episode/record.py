@@ -56,7 +56,8 @@ class EpisodeRecord:
         physics_wall_s: wall-clock time spent in MuJoCo's steps (the bare physics), in [s]; a timing.
         tracking_rmse_m: RMSE of the executed tracked point against the plan, in [m].
         held_floor_lift_m: how far the controller raised the plan to keep the held object above the
-            table top (``sim.control.held_floor``), in [m]: 0.0 the plan untouched; None: not executed.
+            table top (``sim.control.held_floor``), in [m]: 0.0 the plan untouched; None: not executed
+            (``tracking_rmse_m`` is against the plan before the raise).
         frame_errors: ``{frame: {"position_m", "yaw_deg"}}`` of each frame the method inferred,
             against the test demonstration's true frame ({} for a method that infers none).
         unseen_frame_relations: the pairs ``[first, second]`` of the method's robot-model frames that
