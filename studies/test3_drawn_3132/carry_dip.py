@@ -13,13 +13,13 @@ pushes the closed hand, and the cup in it, into the table.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
 
 from scenarios.episode import fit_and_predict
 from scenarios.episode.spec import resolve_task
+from scenarios.report.records import load_records
 
 HERE = Path(__file__).resolve().parent
 #: Steps after the close over which the dip is measured.
@@ -28,13 +28,7 @@ WINDOW = 40
 
 def stored_outcomes(method: str) -> dict[tuple, dict]:
     """The study's records of ``method`` by (task, seed, position, demo)."""
-    out = {}
-    with open(HERE / "results.jsonl") as fh:
-        for line in fh:
-            r = json.loads(line)
-            if r["method"] == method:
-                out[(r["task"], r["seed"], r["position"], r["demo"])] = r
-    return out
+    return {(r["task"], r["seed"], r["position"], r["demo"]): r for r in load_records(HERE) if r["method"] == method}
 
 
 def grasp_and_dip(task, position: int, demo: int, method: str, seed: int) -> tuple[np.ndarray, float]:

@@ -17,7 +17,6 @@ near the base, is what the arm's IK cannot follow.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
@@ -26,19 +25,14 @@ from scenarios.episode import fit_and_predict
 from scenarios.episode.plan import plan_duration
 from scenarios.episode.spec import resolve_task
 from scenarios.layout.instance import robot_duration
+from scenarios.report.records import load_records
 
 HERE = Path(__file__).resolve().parent
 
 
 def stored_outcomes(method: str) -> dict[tuple, dict]:
     """The study's records of ``method`` by (task, seed, position, demo)."""
-    out = {}
-    with open(HERE / "results.jsonl") as fh:
-        for line in fh:
-            r = json.loads(line)
-            if r["method"] == method:
-                out[(r["task"], r["seed"], r["position"], r["demo"])] = r
-    return out
+    return {(r["task"], r["seed"], r["position"], r["demo"]): r for r in load_records(HERE) if r["method"] == method}
 
 
 def peak_speed(points: np.ndarray, duration: float) -> tuple[float, int]:
