@@ -43,3 +43,18 @@ def test_tp_planar_chooses_lambda_on_the_training_set_only():
     assert a.reg_ == b.reg_ and a.reg_choice_ is not None
     assert a.reg_ in a.reg_choice_.weights_grid
     assert not np.array_equal(a.reg_choice_.scores, c.reg_choice_.scores)  # another training set, other scores
+
+
+def test_no_task_file_names_a_method():
+    """A task states facts, never a method's settings: no method name and no per-method option in scenarios/tasks/."""
+    import ast
+    from pathlib import Path
+
+    names = set(method_names()) | {"oracle", "tp-planar-true"}
+    for path in sorted((Path(__file__).resolve().parents[1] / "scenarios" / "tasks").glob("*.py")):
+        tree = ast.parse(path.read_text())
+        strings = {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)}
+        assert not (strings & names), f"{path.name} names the methods {sorted(strings & names)}"
+        targets = {t.id for n in ast.walk(tree) if isinstance(n, ast.Assign)
+                   for t in n.targets if isinstance(t, ast.Name)}
+        assert not {t for t in targets if t.endswith("_methods") or t == "method_options"}, path.name
