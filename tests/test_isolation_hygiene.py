@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 import pytest
+from test_isolation import _alive
 
 from scenarios.episode import TIMING_KEYS
 from scenarios.sweep import plan_sweep, run_sweep
@@ -27,14 +28,6 @@ def _oracle(results):
 
 def _errors(results, name):
     return [(r["demo"], r["task_error_m"], r["success"]) for r in results if r["method"].endswith(name)]
-
-
-def _alive(pid: int) -> bool:
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return False
-    return stat.rsplit(")", 1)[1].split()[0] != "Z"
 
 
 @pytest.mark.slow

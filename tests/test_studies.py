@@ -18,7 +18,7 @@ import pytest
 from test_protocol import fake_physics, fake_task  # noqa: F401  (fixtures)
 
 from scenarios.cli import main
-from scenarios.cli.study import eval_args
+from scenarios.cli.report import eval_args
 from scenarios.cli.sweep import plan
 from scenarios.report.studies import STATUSES, StudyError, count_records, find_root, load_index, study_from_entry
 from scenarios.report.tables import TableError, find_blocks, table_files

@@ -4,7 +4,8 @@ One module a family of subcommands, each with a ``register(sub)``:
 :mod:`~scenarios.cli.episode` (``run``, ``execute``, ``view``),
 :mod:`~scenarios.cli.data` (``demos``, ``import``, ``validate``),
 :mod:`~scenarios.cli.sweep` (``eval``), :mod:`~scenarios.cli.info`
-(``methods``, ``bench``). Every user error prints one line
+(``methods``, ``bench``), :mod:`~scenarios.cli.report` (``report``, ``compare``, ``rerun``,
+``study``). Every user error prints one line
 ``tpinfer-sim: error: ...`` on stderr and exits with code 2.
 """
 
@@ -13,14 +14,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from scenarios.cli import data, episode, info, report, study, sweep
+from scenarios.cli import data, episode, info, report, sweep
 from scenarios.cli.args import PROG, Parser, UsageError
 from scenarios.sweep.isolation import Interrupted, describe_base_exception, signals_interrupt
 from sim.errors import SimError
 from tpinfer import TPInferError, __version__
 
 #: The subcommand families, in the order ``--help`` lists them.
-FAMILIES = (episode, data, sweep, info, report, study)
+FAMILIES = (episode, data, sweep, info, report)
 
 
 def build_parser() -> argparse.ArgumentParser:
