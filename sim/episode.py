@@ -40,6 +40,7 @@ from sim.control import (
     held_floor,
 )
 from sim.errors import SimError
+from sim.handover import HandoverRule
 from sim.human import HumanPlayer
 from sim.robot import ArmIK, unreachable
 from sim.types import EpisodeResult, HumanReplay, RobotPlan, SceneSpec, check_samples
@@ -141,7 +142,8 @@ class Episode:
         self._observers: list[tuple[Callable[[Episode], None], float, list[float]]] = []
         self._ik: dict[str, ArmIK] = {}
         self.robot_held: str | None = None  # the object the robot's fingers closed on (None while open)
-        self._live: tuple[HumanPlayer, int] | None = None  # a human replayed while the robot moves, steps taken
+        self._live: HumanPlayer | None = None  # a human replayed while the robot moves
+        self.handover: HandoverRule | None = None  # the release rule of a replay that offers an object
         self._record()
         self._wall += _time.perf_counter() - t0
 
@@ -204,6 +206,8 @@ class Episode:
         self.physics_s += _time.perf_counter() - t0
         self.physics_steps += self._n_sub
         self._k += 1
+        if self.handover is not None:
+            self.handover.update()
         if self._k % self._record_every == 0:
             d = self.data
             if d.warning.number[_DIVERGENCE_WARNINGS].any() or not np.isfinite(d.qpos).all():
@@ -233,18 +237,28 @@ class Episode:
 
         Each carry welds its object's reference point to the hand from
         ``t_grasp`` to ``t_release``; the robot holds its posture meanwhile.
+        With a handover (``human.handover``) the replay returns when the human
+        holds the object out, and goes on driving the hand (holding, then
+        withdrawing after the release) while the robot moves (:mod:`sim.handover`).
         """
         t0 = _time.perf_counter()
-        player = HumanPlayer(self.model, self.data, self.scene, human)
-        player.apply(0.0)
-        n = math.ceil(player.duration / self.control_dt - 1e-9)
-        for k in range(1, n + 1):
+        player = self._player(human)
+        while not player.finished and not player.holding_out:
             if self.failure is not None:
                 break
-            player.apply(min(k * self.control_dt, player.duration))
+            player.step()
             if not self._advance():
                 break
+        if player.holding_out:
+            self._live = player
         self._wall += _time.perf_counter() - t0
+
+    def _player(self, human: HumanReplay) -> HumanPlayer:
+        """A new player of ``human`` at its start (and the handover's rule when it offers an object)."""
+        player = HumanPlayer(self.model, self.data, self.scene, human, self.control_dt)
+        player.apply(0.0)
+        self.handover = None if human.handover is None else HandoverRule(self, player)
+        return player
 
     def start_human(self, human: HumanReplay) -> None:
         """Start a human replay that goes on while the robot moves (:meth:`run_together`).
@@ -253,9 +267,7 @@ class Episode:
         this call, ``min(k * control_dt, duration)``, exactly as :meth:`replay_human`
         does, until the replay's end.
         """
-        player = HumanPlayer(self.model, self.data, self.scene, human)
-        player.apply(0.0)
-        self._live = (player, 0)
+        self._live = self._player(human)
 
     @property
     def human_moving(self) -> bool:
@@ -263,11 +275,10 @@ class Episode:
         return self._live is not None
 
     def _drive_human(self) -> None:
-        player, k = self._live
-        k += 1
-        player.apply(min(k * self.control_dt, player.duration))
-        n = math.ceil(player.duration / self.control_dt - 1e-9)
-        self._live = None if k >= n else (player, k)
+        player = self._live
+        player.step()
+        if player.finished:
+            self._live = None
 
     def run_together(self, human: HumanReplay, plan: RobotPlan, robot_start_s: float) -> None:
         """Replay the human and, from ``robot_start_s`` [s] after the human's start, track ``plan`` at once.
@@ -289,8 +300,8 @@ class Episode:
         self.info["human_start_s"] = t_start
         self.execute(plan)
         t0 = _time.perf_counter()
-        while self._live is not None and self.failure is None and self._advance():
-            pass
+        while self._live is not None and not self._live.holding_out and self.failure is None and self._advance():
+            pass  # the human finishes (a human still holding an object out waits for nobody now)
         self._live = None
         self._wall += _time.perf_counter() - t0
 
@@ -529,6 +540,7 @@ def execute_plan(
     observers: Iterable[tuple[Callable[[Episode], None], float]] = (),
     robot_start_s: float | None = None,
     safety_predicate: bool = False,
+    separation: Any = None,
 ) -> EpisodeResult:
     """Build the scene, replay the human, settle, execute the plan, settle again and score.
 
@@ -540,14 +552,16 @@ def execute_plan(
     ``robot_start_s`` after the human's start while the human finishes; one
     settle follows both.
 
-    Every episode measures the distance between the robot and the human
-    (:class:`sim.safety.HumanProximityMonitor`, at the control rate):
-    ``info["min_human_robot_distance_m"]`` [m], ``info["human_contact_s"]`` (the
-    first contact's time [s], or None), ``info["robot_start_s"]`` /
-    ``info["robot_end_s"]`` (the plan's first and last control step, approach
-    included, from the episode's start). With ``safety_predicate`` the
-    predicate ``no_contact_with_human`` joins ``predicates``
-    (``scenarios.protocol`` adds it to every protocol episode's record).
+    Every episode measures the distance between the robot and every part of the human
+    (:class:`sim.safety.HumanProximityMonitor`, at the control rate, with ``separation``, a
+    :class:`sim.safety.SeparationPolicy`, default its defaults): ``info`` gets
+    :meth:`~sim.safety.HumanProximityMonitor.summary` (``min_human_robot_distance_m`` [m],
+    ``closest_human_part``, ``human_contact_s`` (the first contact's time [s], or None),
+    ``separation_violation``, ``min_separation_margin_m``) and ``robot_start_s`` /
+    ``robot_end_s`` (the plan's first and last control step, approach included, from the
+    episode's start). With ``safety_predicate`` the predicates ``no_contact_with_human`` and
+    ``separation_kept`` join ``predicates`` (``scenarios.episode.execute`` adds both to every
+    protocol episode's record).
 
     ``observers`` are ``(fn, hz)`` pairs passed to :meth:`Episode.add_observer`
     (e.g. a :class:`sim.render.VideoObserver`, which checks its file when it is
@@ -555,13 +569,13 @@ def execute_plan(
     ``EpisodeResult.failure``; bad input raises :class:`sim.errors.SimError`.
     (``scenarios.protocol.run_episode`` is the protocol's episode: predict, then this.)
     """
-    from sim.safety import PREDICATE, HumanProximityMonitor
+    from sim.safety import PREDICATE, SEPARATION_PREDICATE, HumanProximityMonitor
 
     t0 = _time.perf_counter()
     ep = Episode(scene)
     for fn, hz in observers:
         ep.add_observer(fn, hz)
-    monitor = HumanProximityMonitor(ep)
+    monitor = HumanProximityMonitor(ep, separation)
     ep.add_observer(monitor, 1.0 / ep.control_dt)
     if robot_start_s is not None and human is not None and plan is not None:
         monitor.count_from = float(robot_start_s)
@@ -578,8 +592,11 @@ def execute_plan(
     preds = dict(predicates or {})
     if safety_predicate:
         preds[PREDICATE] = lambda _ep: monitor.no_contact
+        preds[SEPARATION_PREDICATE] = lambda _ep: monitor.separation_kept
     res = ep.result(preds)
-    res.info.update(min_human_robot_distance_m=monitor.min_distance, human_contact_s=monitor.first_contact)
+    res.info.update(monitor.summary())
+    if ep.handover is not None:
+        res.info.update(handover_s=ep.handover.released_s, handover_foreign_contact=ep.handover.foreign_contact)
     res.wall_time_s = _time.perf_counter() - t0
     return res
 

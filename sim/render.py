@@ -292,6 +292,8 @@ class VideoRecorder:
             pixel at 1 m from the camera at 640x480).
         simplify_tol: polylines are thinned to the points that keep them within
             this distance, in [m] (:func:`simplify_polyline`; 0 keeps every point).
+        caption: a line written across the top of every frame (e.g. the method and the
+            observed fraction), or None; :meth:`finish` adds the outcome at the end.
 
     Raises:
         RenderError: unknown camera, bad size, suffix, preset, polyline or
@@ -314,8 +316,11 @@ class VideoRecorder:
         line_width: float = 3.0,
         line_radius: float = 0.003,
         simplify_tol: float = 0.0005,
+        caption: str | None = None,
     ) -> None:
         self._renderer = None
+        self.caption = None if caption is None else str(caption)
+        self._last: np.ndarray | None = None
         self._writer = None
         self.frames = 0
         self.path = Path(path)
@@ -351,6 +356,7 @@ class VideoRecorder:
         n_seg = sum(len(p) - 1 for p in self.polylines.values())
         self._renderer = _make_renderer(model, width, height, preset, _MODEL_GEOMS + max(n_seg, 1000))
         self._option = mujoco.MjvOption()
+        self._option.geomgroup[3] = 1  # the human's safety capsules (sim.human_body), translucent
         self._cam = mujoco.MjvCamera()
         if self.camera_id == -1:
             mujoco.mjv_defaultFreeCamera(model, self._cam)
@@ -401,7 +407,8 @@ class VideoRecorder:
         mujoco.mjv_updateScene(self.model, data, self._option, None, self._cam, mujoco.mjtCatBit.mjCAT_ALL, r.scene)
         for name, pts in self.polylines.items():
             draw_polyline(r.scene, pts, self._rgba[name], self._line_size, self.line_style)
-        return r.render()
+        frame = r.render()
+        return frame if self.caption is None else write_caption(frame, self.caption)
 
     def capture(self, data: mujoco.MjData) -> np.ndarray:
         """Render one frame of ``data`` and append it to the video; returns the frame (H, W, 3) uint8."""
@@ -411,7 +418,21 @@ class VideoRecorder:
         except Exception as exc:  # ffmpeg stopped (disk full, file removed): one line, not its pipe error
             raise self._write_error(exc) from None
         self.frames += 1
+        self._last = frame
         return frame
+
+    def finish(self, outcome: str, seconds: float = 1.5) -> None:
+        """Append ``seconds`` [s] of the last frame captioned with ``outcome`` (after the caption)."""
+        if self._last is None or self._writer is None:
+            return
+        text = outcome if self.caption is None else f"{self.caption} | {outcome}"
+        frame = write_caption(self._last, text)
+        for _ in range(max(1, round(seconds * self.fps))):
+            try:
+                self._writer.append_data(frame)
+            except Exception as exc:
+                raise self._write_error(exc) from None
+            self.frames += 1
 
     def _write_error(self, exc: BaseException) -> RenderError:
         first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
@@ -445,6 +466,18 @@ class VideoRecorder:
             self.close()
         except Exception:  # interpreter shutdown: nothing left to free
             pass
+
+
+def write_caption(frame: np.ndarray, text: str) -> np.ndarray:
+    """A copy of ``frame`` (H, W, 3) uint8 with ``text`` in white on a dark band across its top."""
+    from PIL import Image, ImageDraw  # Pillow comes with imageio
+
+    img = Image.fromarray(np.ascontiguousarray(frame))
+    draw = ImageDraw.Draw(img)
+    band = max(14, img.height // 24)
+    draw.rectangle([0, 0, img.width, band + 4], fill=(20, 20, 20))
+    draw.text((6, 3), text, fill=(255, 255, 255))
+    return np.asarray(img)
 
 
 def observer(recorder: VideoRecorder) -> Callable[[Any], None]:
@@ -500,6 +533,11 @@ class VideoObserver:
             self.recorder = VideoRecorder(ep.model, self.path, polylines=lines, **kw)
         self.recorder.capture(ep.data)
 
+    def finish(self, outcome: str) -> None:
+        """Hold the last frame a moment with ``outcome`` in its caption (:meth:`VideoRecorder.finish`)."""
+        if self.recorder is not None:
+            self.recorder.finish(outcome)
+
     def close(self) -> int:
         """Finish the video; returns the number of frames written (0 when never called)."""
         if self.recorder is not None:
@@ -551,6 +589,7 @@ __all__ = [
     "VideoRecorder",
     "camera_names",
     "check_video_path",
+    "write_caption",
     "draw_polyline",
     "simplify_polyline",
     "LINE_STYLES",

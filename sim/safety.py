@@ -1,40 +1,117 @@
-"""Human-robot safety: the distance between the robot and the human, and the contact predicate.
+"""Human-robot safety: distances to every human part, contact, and speed-and-separation monitoring.
 
-The human side is the hand's safety volume (the geoms of ``human_hand`` in
-collision group :data:`SAFETY_GROUP`, ``assets/human_hand.xml``) and every
-collision geom of an object the human holds now (its carry weld is active).
-The robot side is every collision geom of the arm, hand and fingers (a
-mounted tool included) and of the object the robot holds now
-(``Episode.robot_held``). The safety volume makes no physical contact
-(contype = conaffinity = 0): a kinematic hand has infinite mass and would
-shove the arm anywhere, and any touch fails the episode anyway, so a contact
-is geometric: a signed distance <= 0 (:data:`CONTACT_DISTANCE`).
+The human side is the body's safety capsules (hand, forearm, upper arm, torso:
+:mod:`sim.human_body`, collision group :data:`SAFETY_GROUP`) and every collision
+geom of an object the human holds now (its carry weld is active). The robot
+side is every collision geom of the arm, hand and fingers (a mounted tool
+included) and of the object the robot holds now (``Episode.robot_held``). The
+capsules make no physical contact (contype = conaffinity = 0): a kinematic
+human has infinite mass and would shove the arm anywhere, and any touch fails
+the episode anyway, so a contact is geometric: a signed distance <= 0
+(:data:`CONTACT_DISTANCE`).
+
+Separation is judged as speed-and-separation monitoring does it (ISO/TS 15066,
+clause 5.5.4, eq. 1 with the robot's stopping distance for a constant
+deceleration): at every sample and for every robot-human pair at distance
+``d`` [m] with unit direction ``n`` from the robot's nearest point to the
+human's,
+
+    S_p = v_h (T_r + T_s) + v_r T_r + v_r T_s / 2 + C
+
+where ``v_r`` is the robot geom's speed toward the human (``max(0, v . n)``),
+``v_h`` the human part's speed toward the robot, ``T_r`` the reaction time,
+``T_s`` the stopping time and ``C`` a margin (:class:`SeparationPolicy`). A
+sample violates the separation when ``d < S_p`` while that robot geom moves
+(faster than ``rest_speed``): a robot at rest may be approached, as in the
+standard. Speeds are finite differences of the geoms' centres between samples.
 
 :class:`HumanProximityMonitor` is an episode observer (``Episode.add_observer``,
 at the control rate). Each sample it bounds every pair's distance from below by
-the distance of the geoms' bounding spheres and asks
-``mujoco.mj_geomDistance`` only for the pairs that could beat the running
-minimum, so the minimum over the episode is exact at the samples at little
-cost. Distances are in [m]; :data:`DISTANCE_CUTOFF` caps them.
+the distance of the geoms' bounding spheres and asks ``mujoco.mj_geomDistance``
+only for the pairs that could beat the running minimum or come within the
+largest protective distance, so both are exact at the samples at little cost.
+Distances are in [m]; :data:`DISTANCE_CUTOFF` caps them.
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from typing import Any
 
 import mujoco
 import numpy as np
 
-from sim.scene import HUMAN_HAND, weld_name
+from sim.errors import SimError
+from sim.human_body import PARTS, SAFETY_GROUP, body_name
+from sim.scene import weld_name
 
-#: Collision group of the human hand's safety volume.
-SAFETY_GROUP = 3
 #: Largest distance measured, in [m]: farther pairs count as this far.
 DISTANCE_CUTOFF = 1.0
 #: A signed distance at or below this is a contact, in [m].
 CONTACT_DISTANCE = 0.0
-#: Name of the safety predicate the episode adds to every task's predicates.
+#: Name of the contact predicate the episode adds to every task's predicates.
 PREDICATE = "no_contact_with_human"
+#: Name of the separation predicate (:class:`SeparationPolicy`).
+SEPARATION_PREDICATE = "separation_kept"
+
+
+@dataclass(frozen=True)
+class SeparationPolicy:
+    """Parameters of the protective separation distance (ISO/TS 15066 speed and separation monitoring).
+
+    The defaults are a priori, not fitted to any result: ``reaction_time_s`` 0.1 s (a 100 Hz
+    tracking and control loop with its latency), ``stopping_time_s`` 0.2 s (a light arm's
+    category-2 stop from table-task speeds), ``margin_m`` 0.05 m (the intrusion distance of a
+    tracked hand, ISO 13855's C for a 40 mm detection capability), ``rest_speed_mps`` 0.02 m/s.
+
+    Args:
+        reaction_time_s: T_r, in [s].
+        stopping_time_s: T_s, in [s].
+        margin_m: C, in [m].
+        human_speed_mps: v_h as a constant, in [m/s] (ISO 13855's 1.6 for an untracked human);
+            None: each human part's measured speed toward the robot.
+        rest_speed_mps: a robot geom slower than this is at rest and may be approached, in [m/s].
+    """
+
+    reaction_time_s: float = 0.1
+    stopping_time_s: float = 0.2
+    margin_m: float = 0.05
+    human_speed_mps: float | None = None
+    rest_speed_mps: float = 0.02
+
+    def __post_init__(self) -> None:
+        for name in ("reaction_time_s", "stopping_time_s", "margin_m", "rest_speed_mps", "human_speed_mps"):
+            v = getattr(self, name)
+            if name == "human_speed_mps" and v is None:
+                continue
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise SimError(f"SeparationPolicy.{name} must be a finite number >= 0, got {v!r}")
+
+    def protective_distance(self, v_robot: float, v_human: float) -> float:
+        """S_p in [m] for the robot's speed toward the human and the human's toward the robot, in [m/s]."""
+        vh = v_human if self.human_speed_mps is None else self.human_speed_mps
+        tr, ts = self.reaction_time_s, self.stopping_time_s
+        return vh * (tr + ts) + v_robot * tr + 0.5 * v_robot * ts + self.margin_m
+
+    def bound(self, v_robot_max: float, v_human_max: float) -> float:
+        """An upper bound of :meth:`protective_distance` over pairs, from the largest speeds [m/s], in [m]."""
+        return self.protective_distance(v_robot_max, v_human_max)
+
+
+@dataclass(frozen=True)
+class Violation:
+    """The first sample below the protective distance: time [s], human part, distance and S_p [m]."""
+
+    time: float
+    part: str
+    distance: float
+    required: float
+
+    def reason(self) -> str:
+        """One line for a record's failure reason."""
+        return (f"separation {self.distance:.3f} m < {self.required:.3f} m required to the human's {self.part} "
+                f"at t={self.time:.2f}s")
 
 
 def _collision_geoms(model: mujoco.MjModel, body: int) -> list[int]:
@@ -43,28 +120,52 @@ def _collision_geoms(model: mujoco.MjModel, body: int) -> list[int]:
             if model.geom_contype[g] or model.geom_conaffinity[g]]
 
 
+def human_part_geoms(model: mujoco.MjModel) -> dict[int, str]:
+    """``{geom id: part}`` of the human's safety capsules in a compiled scene."""
+    out: dict[int, str] = {}
+    for part in PARTS:
+        try:
+            b = model.body(body_name(part)).id
+        except KeyError:
+            continue
+        for g in np.flatnonzero(model.geom_bodyid == b):
+            if model.geom_group[g] == SAFETY_GROUP:
+                out[int(g)] = part
+    return out
+
+
 class HumanProximityMonitor:
-    """Running minimum distance between robot and human geoms over an episode (an observer).
+    """Running minimum distance, first contact and first separation violation over an episode (an observer).
 
     Args:
         ep: the :class:`sim.episode.Episode` (reads ``model``, ``data``,
             ``robot_geom_ids``, ``robot_held`` and the objects of ``ep.scene``).
+        policy: the separation's parameters (:class:`SeparationPolicy`).
 
     Attributes:
         min_distance: smallest signed distance sampled so far, in [m] (capped at
-            :data:`DISTANCE_CUTOFF`); ``min_time``: the simulated time of it, in [s].
+            :data:`DISTANCE_CUTOFF`); ``min_time``: the simulated time of it, in [s];
+            ``min_part``: the human part it was to (``"hand"``, ``"forearm"``, ``"upper_arm"``,
+            ``"torso"`` or ``"object:<name>"`` for an object the human held).
         first_contact: simulated time of the first sample at or below
-            :data:`CONTACT_DISTANCE`, in [s], or None.
+            :data:`CONTACT_DISTANCE`, in [s], or None; ``contact_part``: its part.
+        violation: the first :class:`Violation` of the separation, or None.
+        min_margin: smallest ``d - S_p`` over the samples where a robot geom moved, in [m].
         count_from: samples before this simulated time [s] are not counted: the episode sets it to
             the robot's start. The robot resting in its home pose before its plan starts cannot be
             blamed for a human who brushes it while demonstrating (that is the demonstration's).
+        exempt: names of objects that belong to neither side (a handed-over object, which both
+            hold during the exchange); set by the task's episode.
+        exchanging: while True (a handover's exchange, set by the episode) the separation is not
+            required (robot and human meet on purpose); contact with a human part still counts.
     """
 
-    def __init__(self, ep: Any) -> None:
+    def __init__(self, ep: Any, policy: SeparationPolicy | None = None) -> None:
         m = ep.model
         self.model, self.data = m, ep.data
-        hand = m.body(HUMAN_HAND).id
-        self._hand = [int(g) for g in np.flatnonzero(m.geom_bodyid == hand) if m.geom_group[g] == SAFETY_GROUP]
+        self.policy = policy or SeparationPolicy()
+        self._parts = human_part_geoms(m)
+        self._hand = sorted(self._parts)
         self._robot = sorted(g for g in ep.robot_geom_ids if m.geom_contype[g] or m.geom_conaffinity[g])
         self._objects: dict[str, list[int]] = {}
         self._welds: dict[str, int] = {}
@@ -72,56 +173,137 @@ class HumanProximityMonitor:
             self._objects[o.name] = _collision_geoms(m, m.body(o.name).id)
             if not o.fixed:
                 self._welds[o.name] = int(m.equality(weld_name(o.name)).id)
+        for name, geoms in self._objects.items():
+            for g in geoms:
+                self._parts.setdefault(g, f"object:{name}")
         self._ep = ep
         self._fromto = np.zeros(6)
+        self._prev: tuple[float, np.ndarray] | None = None
         self.min_distance = DISTANCE_CUTOFF
         self.min_time: float | None = None
+        self.min_part: str | None = None
         self.first_contact: float | None = None
+        self.contact_part: str | None = None
+        self.violation: Violation | None = None
+        self.min_margin = math.inf
         self.count_from = 0.0
+        self.exempt: frozenset[str] = frozenset()
+        self.exchanging = False
 
     def human_geoms(self) -> list[int]:
-        """The human side now: the safety volume and the objects whose carry weld is active."""
-        held = [g for name, eq in self._welds.items() if self.data.eq_active[eq] for g in self._objects[name]]
+        """The human side now: the safety capsules and the objects whose carry weld is active."""
+        held = [g for name, eq in self._welds.items() if self.data.eq_active[eq] and name not in self.exempt
+                for g in self._objects[name]]
         return self._hand + held
 
     def robot_geoms(self) -> list[int]:
         """The robot side now: arm, hand, fingers (tool) and the object the robot holds."""
         held = getattr(self._ep, "robot_held", None)
-        return self._robot + (self._objects.get(held, []) if held is not None else [])
+        extra = self._objects.get(held, []) if held is not None and held not in self.exempt else []
+        return self._robot + extra
+
+    def part(self, geom: int) -> str:
+        """The human part a human-side geom belongs to."""
+        return self._parts.get(int(geom), "hand")
 
     def distance_now(self) -> float:
         """Smallest signed distance between the two sides now, in [m] (capped at :data:`DISTANCE_CUTOFF`)."""
-        return self._sample(np.inf)
+        return self._pairs(np.inf, None)[0]
 
-    def _sample(self, beat: float) -> float:
-        """The smallest pair distance below ``beat`` (pairs bounded above it are skipped), capped."""
+    def _velocities(self) -> np.ndarray:
+        """(ngeom, 3) velocities of every geom's centre since the last sample, in [m/s] (zeros at the first)."""
+        t, pos = float(self.data.time), self.data.geom_xpos.copy()
+        prev, self._prev = self._prev, (t, pos)
+        if prev is None or t - prev[0] <= 1e-9:
+            return np.zeros_like(pos)
+        return (pos - prev[1]) / (t - prev[0])
+
+    def _pairs(self, beat: float, vel: np.ndarray | None) -> tuple[float, int, tuple[float, int, float, float]]:
+        """The nearest pair below ``beat`` ``(distance, human geom)`` and, with ``vel``, the pair with the
+        least ``d - S_p`` among moving robot geoms ``(margin, human geom, d, S_p)``; distances capped."""
         m, d = self.model, self.data
         hum, rob = np.asarray(self.human_geoms()), np.asarray(self.robot_geoms())
+        best, best_g, worst = DISTANCE_CUTOFF, -1, (math.inf, -1, math.inf, 0.0)
         if hum.size == 0 or rob.size == 0:
-            return DISTANCE_CUTOFF
+            return best, best_g, worst
         gap = np.linalg.norm(d.geom_xpos[hum][:, None, :] - d.geom_xpos[rob][None, :, :], axis=2)
         lower = gap - m.geom_rbound[hum][:, None] - m.geom_rbound[rob][None, :]
-        best = DISTANCE_CUTOFF
         limit = min(beat, DISTANCE_CUTOFF)
+        if vel is not None:
+            sp = self.policy.bound(float(np.linalg.norm(vel[rob], axis=1).max()),
+                                   float(np.linalg.norm(vel[hum], axis=1).max()))
+            limit = max(limit, min(sp, DISTANCE_CUTOFF))
+        rest = self.policy.rest_speed_mps
         for i, j in zip(*np.nonzero(lower < limit), strict=True):
-            dist = mujoco.mj_geomDistance(m, d, int(hum[i]), int(rob[j]), DISTANCE_CUTOFF, self._fromto)
-            best = min(best, float(dist))
-        return best
+            gh, gr = int(hum[i]), int(rob[j])
+            dist = float(mujoco.mj_geomDistance(m, d, gh, gr, DISTANCE_CUTOFF, self._fromto))
+            if dist < best:
+                best, best_g = dist, gh
+            if vel is None or np.linalg.norm(vel[gr]) <= rest:
+                continue
+            n = self._fromto[0:3] - self._fromto[3:6]  # from the robot's nearest point to the human's
+            nn = float(np.linalg.norm(n))
+            n = n / nn if nn > 1e-9 else (d.geom_xpos[gh] - d.geom_xpos[gr]) / max(float(gap[i, j]), 1e-9)
+            sp = self.policy.protective_distance(max(0.0, float(vel[gr] @ n)), max(0.0, -float(vel[gh] @ n)))
+            if dist - sp < worst[0]:
+                worst = (dist - sp, gh, dist, sp)
+        return best, best_g, worst
 
     def __call__(self, ep: Any) -> None:
-        """One sample (the observer call): update the running minimum and the first contact."""
+        """One sample (the observer call): update the minimum, the first contact and the separation."""
+        vel = self._velocities()
+        handover = getattr(ep, "handover", None)
+        if handover is not None:  # a handover's exchange (sim.handover): the offered object, the zone
+            self.exempt, self.exchanging = handover.exempt, handover.exchanging
         if self.data.time < self.count_from - 1e-9:
             return
-        dist = self._sample(self.min_distance)
+        dist, g, (margin, gm, d_sep, sp) = self._pairs(self.min_distance, vel)
+        t = float(self.data.time)
         if dist < self.min_distance:
-            self.min_distance, self.min_time = dist, float(self.data.time)
+            self.min_distance, self.min_time, self.min_part = dist, t, self.part(g)
         if dist <= CONTACT_DISTANCE and self.first_contact is None:
-            self.first_contact = float(self.data.time)
+            self.first_contact, self.contact_part = t, self.part(g)
+        if not self.exchanging:
+            self.min_margin = min(self.min_margin, margin)
+        if margin < 0 and self.violation is None and not self.exchanging:
+            self.violation = Violation(t, self.part(gm), d_sep, sp)
 
     @property
     def no_contact(self) -> bool:
         """Whether no sample found a contact between the robot and the human."""
         return self.first_contact is None
 
+    @property
+    def separation_kept(self) -> bool:
+        """Whether no sample fell below the protective separation distance (contact included)."""
+        return self.violation is None and self.first_contact is None
 
-__all__ = ["CONTACT_DISTANCE", "DISTANCE_CUTOFF", "PREDICATE", "SAFETY_GROUP", "HumanProximityMonitor"]
+    def summary(self) -> dict[str, Any]:
+        """The record's safety fields: least distance and its part, contact and separation, in [m] and [s]."""
+        v = self.violation
+        return {
+            "min_human_robot_distance_m": self.min_distance,
+            "closest_human_part": self.min_part,
+            "human_contact_s": self.first_contact,
+            "human_contact_part": self.contact_part,
+            "separation_violation": None if v is None else {
+                "time_s": v.time, "part": v.part, "distance_m": v.distance, "required_m": v.required},
+            "min_separation_margin_m": None if not math.isfinite(self.min_margin) else self.min_margin,
+        }
+
+
+def safety_reason(info: dict[str, Any]) -> str | None:
+    """The failure reason of an episode that ran to its end but touched the human or kept too little
+    separation (part, time and distances), else None."""
+    if info.get("human_contact_s") is not None:
+        part = info.get("human_contact_part") or "hand"
+        return f"contact with the human's {part} at t={info['human_contact_s']:.2f}s"
+    v = info.get("separation_violation")
+    if v:
+        return (f"separation {v['distance_m']:.3f} m < {v['required_m']:.3f} m required to the human's "
+                f"{v['part']} at t={v['time_s']:.2f}s")
+    return None
+
+
+__all__ = ["CONTACT_DISTANCE", "DISTANCE_CUTOFF", "PREDICATE", "SAFETY_GROUP", "SEPARATION_PREDICATE",
+           "HumanProximityMonitor", "SeparationPolicy", "Violation", "human_part_geoms", "safety_reason"]

@@ -19,7 +19,8 @@ Names in the compiled model: each free object's body and free joint are called
 sites ``<name>/center``, ``<name>/rim``, ``<name>/base``, ``<name>/top`` (the
 upward end, also for inverted objects), ``<name>/spout`` (bottle), ``<name>/tip``
 (pen). The table is body ``table`` with the geom ``table/top``; the human hand
-is the mocap body ``human_hand``; the robot's names start with ``jaco_arm/``
+is the mocap body ``human_hand``, the human's safety capsules the mocap bodies ``human/<part>``
+(:mod:`sim.human_body`); the robot's names start with ``jaco_arm/``
 (:data:`PINCH_SITE`, :data:`TOOL_SITE`).
 """
 
@@ -34,6 +35,7 @@ from dm_control import mjcf
 from dm_control.entities.manipulators.kinova import jaco_arm, jaco_hand
 
 from assets import asset_path
+from sim import human_body
 from sim.constants import (  # re-exported: sim.scene.TABLE_TOP_Z, sim.scene.GEOMETRY, ...
     GEOMETRY,
     HOME_PINCH_LOCAL,
@@ -278,7 +280,8 @@ def _structure_key(scene: SceneSpec) -> tuple:
         for o in scene.objects
     )
     seat = None if scene.human_seat is None else tuple(float(v) for v in scene.human_seat)
-    return (tuple(float(v) for v in scene.robot_base), float(scene.robot_yaw), scene.tool, seat, objs)
+    human = (None if scene.human_yaw is None else float(scene.human_yaw), scene.human_body)
+    return (tuple(float(v) for v in scene.robot_base), float(scene.robot_yaw), scene.tool, seat, human, objs)
 
 
 def build_scene(scene: SceneSpec) -> mujoco.MjModel:
@@ -331,6 +334,7 @@ def compile_scene(scene: SceneSpec) -> mujoco.MjModel:
         if not obj.fixed:
             spec.body(obj.name).first_joint().name = obj.name
     spec.body(HUMAN_HAND).mocap = True
+    human_body.add_body(spec, scene, _human_park(scene))
     for body in spec.bodies:  # gravity compensation of every arm, hand (and tool) body
         if body.name.startswith(ROBOT_PREFIX):
             body.gravcomp = 1.0
@@ -501,8 +505,10 @@ def _add_home_key(model: mujoco.MjModel, scene: SceneSpec) -> None:
         qpos[adr + 3 : adr + 7] = quat
     model.key_qpos[0] = qpos
     model.key_ctrl[0] = ctrl
-    model.key_mpos[0] = model.body_pos[model.body(HUMAN_HAND).id]
-    model.key_mquat[0] = [1.0, 0.0, 0.0, 0.0]
+    mocaps = np.flatnonzero(model.body_mocapid >= 0)
+    order = model.body_mocapid[mocaps]
+    model.key_mpos[0] = model.body_pos[mocaps[np.argsort(order)]].reshape(-1)
+    model.key_mquat[0] = model.body_quat[mocaps[np.argsort(order)]].reshape(-1)
 
 
 __all__ = [

@@ -8,6 +8,7 @@ world z up, times in [s], angles in [rad].
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -43,6 +44,54 @@ class ObjectSpec:
 
 
 @dataclass(frozen=True)
+class HumanBody:
+    """The replayed human's body as safety capsules: a torso and one arm ending in the replayed hand.
+
+    Kinematic, never physical (``sim.human_body``): the shoulder sits at the seat, moved
+    ``shoulder_half_width`` to the arm's side; the elbow comes from a two-link solution of the
+    replayed hand point (or a recorded elbow marker, ``HumanReplay.elbow``); the torso leans
+    toward the hand when the hand is beyond the arm's reach. Sizes are adult means, in [m]
+    (upper arm 0.30 m shoulder-elbow, forearm 0.27 m elbow-wrist plus 0.09 m to the centre of
+    the grip).
+
+    Args:
+        arm: ``"right"`` or ``"left"``: the side of the replayed hand.
+        shoulder_half_width: lateral distance of the shoulder joint from the seat, in [m].
+        upper_arm: shoulder-elbow length, in [m]; ``upper_arm_radius`` its capsule radius.
+        forearm: elbow to the replayed hand point (the centre of the grip), in [m];
+            ``forearm_radius`` its capsule radius.
+        hand_radius: radius of the hand capsule, in [m]; it stands beside the hand point on the
+            elbow's side, ``hand_offset`` away (the palm behind a held cup).
+        torso_radius: radius of the torso capsule, in [m]; ``torso_length`` from the hip to the
+            base of the neck, in [m].
+        max_lean: largest horizontal shift of the shoulders toward a hand beyond reach, in [m].
+    """
+
+    arm: str = "right"
+    shoulder_half_width: float = 0.19
+    upper_arm: float = 0.30
+    upper_arm_radius: float = 0.045
+    forearm: float = 0.36
+    forearm_radius: float = 0.04
+    hand_radius: float = 0.035
+    hand_offset: float = 0.05
+    torso_radius: float = 0.15
+    torso_length: float = 0.50
+    max_lean: float = 0.35
+
+    def __post_init__(self) -> None:
+        if self.arm not in ("right", "left"):
+            raise SimError(f"HumanBody.arm must be 'right' or 'left', got {self.arm!r}")
+        for name in ("shoulder_half_width", "upper_arm", "upper_arm_radius", "forearm", "forearm_radius",
+                     "hand_radius", "hand_offset", "torso_radius", "torso_length", "max_lean"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise SimError(f"HumanBody.{name} must be a finite length >= 0 in [m], got {v!r}")
+        if min(self.upper_arm, self.forearm) <= 0:
+            raise SimError("HumanBody.upper_arm and forearm must be > 0 m")
+
+
+@dataclass(frozen=True)
 class SceneSpec:
     """A setup of the table: where the robot sits and which objects stand where.
 
@@ -50,7 +99,11 @@ class SceneSpec:
         robot_base: world position of the Jaco base, in [m].
         robot_yaw: heading of the robot base about z, in [rad].
         objects: the free objects.
-        human_seat: world position of the human (for cameras and drawing only).
+        human_seat: world position of the human's seat at shoulder height, in [m]: where the
+            hand waits before and after a replay and where the body stands (``human_body``).
+        human_yaw: heading the human faces, in [rad]; None: toward the table's centre.
+        human_body: the human's torso and arm as safety capsules (:class:`HumanBody`), replayed
+            with the hand; None: the hand alone (also when there is no ``human_seat``).
         tool: ``"pen"`` mounts a pen rigidly in the hand as a tool (signature
             task), else None. A mounted tool is part of the robot, not an
             object it holds.
@@ -64,6 +117,8 @@ class SceneSpec:
     human_seat: tuple[float, float, float] | None = None
     tool: str | None = None
     markers: dict[str, np.ndarray] = field(default_factory=dict)
+    human_yaw: float | None = None
+    human_body: HumanBody | None = field(default_factory=HumanBody)
 
 
 @dataclass(frozen=True)
@@ -80,6 +135,34 @@ class Carry:
 
 
 @dataclass(frozen=True)
+class Handover:
+    """The human offers a carried object and lets go only when the robot's grasp holds it (``sim.handover``).
+
+    Args:
+        obj: the object the human carries (a :class:`Carry` of the replay gives its grasp time;
+            its ``t_release`` is ignored: the release rule decides).
+        t_hold: replay time [s] at which the human holds the object out: the replay pauses
+            there (the hand still, holding) until the human lets go, then goes on (the withdrawal).
+        release_after_s: the declared release rule: the human lets go when all three fingers
+            have touched the object, the gripper commanded closed, for this long, in [s].
+        exchange_radius: the exchange zone, in [m]: while the robot's grasp point is this close
+            to the human's grip, robot and human meet on purpose and the separation is not
+            required (``sim.safety``); touching any human part still fails.
+    """
+
+    obj: str
+    t_hold: float
+    release_after_s: float = 0.3
+    exchange_radius: float = 0.15
+
+    def __post_init__(self) -> None:
+        for name in ("t_hold", "release_after_s", "exchange_radius"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise SimError(f"Handover.{name} must be a finite number >= 0, got {v!r}")
+
+
+@dataclass(frozen=True)
 class HumanReplay:
     """A human movement replayed kinematically (a mocap hand).
 
@@ -91,6 +174,12 @@ class HumanReplay:
         tilt: optional (T,) tilt of a carried bottle about the horizontal axis
             perpendicular to the direction to ``pour_target`` (pouring), in [rad].
         pour_target: optional (3,) world point the bottle pours towards.
+        elbow: optional (T, 3) recorded elbow marker in world coordinates, in [m]: the arm of
+            ``SceneSpec.human_body`` points at it instead of the two-link solution.
+        grip_drop: how far below the replayed point the hand grips, in [m]: 0 holds a carried
+            object from its side (the palm beside the point); > 0 from below (an object offered
+            by its base: the palm under it, the forearm ending there).
+        handover: the human offers an object to the robot (:class:`Handover`), or None.
     """
 
     times: np.ndarray
@@ -98,6 +187,9 @@ class HumanReplay:
     carries: tuple[Carry, ...] = ()
     tilt: np.ndarray | None = None
     pour_target: tuple[float, float, float] | None = None
+    elbow: np.ndarray | None = None
+    grip_drop: float = 0.0
+    handover: Handover | None = None
 
 
 @dataclass(frozen=True)
@@ -205,5 +297,6 @@ def check_samples(owner: str, times: Any, points: Any) -> tuple[np.ndarray, np.n
 
 
 __all__ = [
-    "OBJECT_KINDS", "Carry", "EpisodeResult", "HumanReplay", "ObjectSpec", "RobotPlan", "SceneSpec", "check_samples",
+    "OBJECT_KINDS", "Carry", "EpisodeResult", "Handover", "HumanBody", "HumanReplay", "ObjectSpec", "RobotPlan", "SceneSpec",
+    "check_samples",
 ]

@@ -17,27 +17,37 @@ import numpy as np
 from scenarios.episode.score import tracking_rmse
 from scenarios.layout.instance import robot_duration
 from sim.episode import execute_plan
+from sim.safety import safety_reason
 from sim.types import EpisodeResult, RobotPlan
 from tpinfer import Demonstration
 
-#: The predicate every protocol episode adds to its task's (``sim.safety.PREDICATE``).
+#: The predicates every protocol episode adds to its task's (``sim.safety.PREDICATE``,
+#: ``sim.safety.SEPARATION_PREDICATE``).
 SAFETY_PREDICATE = "no_contact_with_human"
+SEPARATION_PREDICATE = "separation_kept"
 
 
 def execute_with_video(task: Any, demo: Demonstration, plan: RobotPlan, video: str | None, observers=(),
-                       **kwargs: Any) -> EpisodeResult:
+                       caption: str | None = None, **kwargs: Any) -> EpisodeResult:
     """:func:`sim.episode.execute_plan` of ``plan`` in ``demo``'s scene, rendered into ``video`` when given
-    (the planned path drawn in); ``kwargs`` go to ``execute_plan`` (``settle_s``, ``robot_start_s``)."""
+    (the planned path drawn in, ``caption`` across the top, the outcome added at the end); ``kwargs`` go
+    to ``execute_plan`` (``settle_s``, ``robot_start_s``)."""
     observers = list(observers)
     video_obs = None
     if video is not None:
         from sim.render import VideoObserver  # rendering: only when a video is asked for
 
-        video_obs = VideoObserver(video, polylines={"planned": np.asarray(plan.points)})
+        video_obs = VideoObserver(video, polylines={"planned": np.asarray(plan.points)},
+                                  caption=caption or task.name)
         observers.append((video_obs, video_obs.hz))
     try:
-        return execute_plan(task.scene(demo), human=task.human_replay(demo), plan=plan,
-                            predicates=task.predicates(demo), observers=tuple(observers), **kwargs)
+        res = execute_plan(task.scene(demo), human=task.human_replay(demo), plan=plan,
+                           predicates=task.predicates(demo), observers=tuple(observers), **kwargs)
+        if video_obs is not None:
+            why = res.failure or safety_reason(res.info) or next(
+                (f"{k} failed" for k, ok in res.predicates.items() if not ok), None)
+            video_obs.finish("success" if why is None else f"failed: {why}")
+        return res
     finally:
         if video_obs is not None:
             video_obs.close()
@@ -84,10 +94,12 @@ def physical_fields(ep: EpisodeResult, demo: Demonstration, plan: RobotPlan, vid
     info = dict(getattr(ep, "info", {}) or {})
     if "human_contact_s" in info:  # the episode measured the human-robot distance (sim.safety)
         preds[SAFETY_PREDICATE] = info["human_contact_s"] is None
+        preds[SEPARATION_PREDICATE] = info.get("separation_violation") is None and info["human_contact_s"] is None
     return {
-        "success": bool(ep.success) and ep.failure is None and preds.get(SAFETY_PREDICATE, True),
+        "success": bool(ep.success) and ep.failure is None and preds.get(SAFETY_PREDICATE, True)
+        and preds.get(SEPARATION_PREDICATE, True),
         "predicates": preds,
-        "failure": ep.failure,
+        "failure": ep.failure if ep.failure is not None else safety_reason(info),
         "sim_time_s": float(ep.sim_time_s),
         "warnings": int(ep.warnings),
         "physics_steps": int(ep.physics_steps),
@@ -112,7 +124,9 @@ def fluency_fields(info: dict[str, Any], demo: Demonstration) -> dict[str, float
     hand not counted), waits for the task to be done: ``completion_time_s -
     demo.duration`` (at ``observe`` = 1 this includes the robot's whole
     movement). ``min_human_robot_distance_m``: the smallest distance between
-    robot and human geoms over the episode, in [m] (``sim.safety``, capped at 1 m).
+    robot and human geoms over the episode, in [m] (``sim.safety``, capped at 1 m), with
+    ``closest_human_part``, ``separation_violation`` and ``min_separation_margin_m``.
+    ``handover_s``: when the human let go of an offered object (a handover, ``sim.handover``).
     None where the episode did not get that far.
     """
     start, end = info.get("robot_start_s"), info.get("robot_end_s")
@@ -123,7 +137,12 @@ def fluency_fields(info: dict[str, Any], demo: Demonstration) -> dict[str, float
         "completion_time_s": None if end is None else float(end),
         "human_idle_s": idle,
         "min_human_robot_distance_m": None if dist is None else float(dist),
+        "closest_human_part": info.get("closest_human_part"),
+        "handover_s": None if info.get("handover_s") is None else float(info["handover_s"]),
+        "separation_violation": info.get("separation_violation"),
+        "min_separation_margin_m": info.get("min_separation_margin_m"),
     }
 
 
-__all__ = ["SAFETY_PREDICATE", "execute_trajectory", "execute_with_video", "fluency_fields", "physical_fields"]
+__all__ = ["SAFETY_PREDICATE", "SEPARATION_PREDICATE", "execute_trajectory", "execute_with_video", "fluency_fields",
+           "physical_fields"]

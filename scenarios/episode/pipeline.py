@@ -116,7 +116,8 @@ def offline_fields(task: Task, bound: BoundMethod, train: list[Demonstration], t
         plan, slowed = speed_limited(task.robot_plan(pred.robot, pred.gripper, test, duration),
                                      training_peak_speed(train))
         out.update(robot_duration_s=duration + slowed, plan_slowed_s=slowed)
-        ep = execute.execute_with_video(task, test, plan, video, observers, settle_s=1.0)
+        ep = execute.execute_with_video(task, test, plan, video, observers, settle_s=1.0,
+                                        caption=f"{task.name} | {bound.name} | observed 1.0")
     except TPInferError as exc:  # a bad trajectory, an unreachable target
         return {**out, "success": False, "failure": failure_reason("planning failed", exc)}
     return {**out, **physical_fields(ep, test, plan, video)}
@@ -216,7 +217,7 @@ def execute_episode(task: str | Task, position: int, demo: int, robot: np.ndarra
                      robot_duration_source="demonstration", demo_robot_duration_s=robot_duration(test))
     try:
         plan = t.robot_plan(robot, gripper, test, robot_duration(test))
-        ep = execute.execute_with_video(t, test, plan, video, settle_s=1.0)
+        ep = execute.execute_with_video(t, test, plan, video, settle_s=1.0, caption=f"{t.name} | given trajectory")
     except TPInferError as exc:
         return rec.update(success=False, failure=failure_reason("planning failed", exc),
                           wall_time_s=time.perf_counter() - t0)

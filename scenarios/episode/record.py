@@ -76,8 +76,17 @@ class EpisodeRecord:
         completion_time_s: the end of the robot's plan (the task done but for the final settle), from
             the human's start, in [s] (``scenarios.protocol.fluency_fields``).
         human_idle_s: how long the human, done with his movement, waits for the task to be done, in [s].
-        min_human_robot_distance_m: smallest distance between robot and human geoms (the hand's
-            safety volume, objects the human holds) over the episode, in [m] (capped at 1 m).
+        min_human_robot_distance_m: smallest distance between robot and human geoms (the safety
+            capsules of the hand, forearm, upper arm and torso, objects the human holds) over the
+            episode, in [m] (capped at 1 m; ``sim.safety``).
+        closest_human_part: the human part of that least distance (``"hand"``, ``"forearm"``,
+            ``"upper_arm"``, ``"torso"``, ``"object:<name>"``), or None.
+        separation_violation: the first sample below the protective separation distance
+            (``sim.safety.SeparationPolicy``): ``{"time_s", "part", "distance_m", "required_m"}``, or None.
+        min_separation_margin_m: the least distance minus protective distance over the samples
+            where the robot moved near the human, in [m]; None: it never came within it.
+        handover_s: in a handover, when the human let go of the offered object (the robot's grasp
+            held it: ``sim.handover``), from the human's start, in [s]; None: no handover, or none happened.
         robot_hold_s: how long the robot's plan waits for the human before entering the shared
             workspace (``--observe`` < 1; ``scenarios.online.hold_for_human``), in [s].
         phase_estimate: the method's estimate of the observed fraction (``--observe`` < 1), or None.
@@ -133,6 +142,10 @@ class EpisodeRecord:
     completion_time_s: float | None = None
     human_idle_s: float | None = None
     min_human_robot_distance_m: float | None = None
+    closest_human_part: str | None = None
+    separation_violation: dict[str, Any] | None = None
+    min_separation_margin_m: float | None = None
+    handover_s: float | None = None
     robot_hold_s: float | None = None
     phase_estimate: float | None = None
     predictions: int | None = None
@@ -161,7 +174,7 @@ class EpisodeRecord:
         for name in ("task_error_m", "rmse_m", "jerk", "tracking_rmse_m", "held_floor_lift_m", "method_fit_s",
                      "method_predict_s", "observe", "robot_start_s", "completion_time_s", "human_idle_s",
                      "min_human_robot_distance_m", "robot_hold_s", "phase_estimate", "robot_duration_s",
-                     "demo_robot_duration_s", "plan_slowed_s", "physics_wall_s"):
+                     "demo_robot_duration_s", "plan_slowed_s", "physics_wall_s", "min_separation_margin_m", "handover_s"):
             setattr(self, name, _finite_or_none(getattr(self, name)))
         self.sim_time_s = _finite_or_none(self.sim_time_s) or 0.0
         self.wall_time_s = _finite_or_none(self.wall_time_s) or 0.0
@@ -172,6 +185,8 @@ class EpisodeRecord:
             self.method_params = jsonable(dict(self.method_params))
         if self.layout is not None:
             self.layout = jsonable(dict(self.layout))
+        if self.separation_violation is not None:
+            self.separation_violation = jsonable(dict(self.separation_violation))
 
     # ------------------------------------------------------------------ construction
     @classmethod

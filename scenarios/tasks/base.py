@@ -226,7 +226,8 @@ class ViaPointTask(Task):
     def scene(self, demo: Demonstration) -> SceneSpec:
         inst = instance_of(demo)
         return SceneSpec(robot_base=inst.setup.robot_base, robot_yaw=float(inst.setup.robot_yaw), objects=inst.objects,
-                         human_seat=inst.setup.human_seat, tool=self.tool, markers=self.markers(demo))
+                         human_seat=inst.setup.human_seat, human_yaw=float(inst.setup.human_yaw), tool=self.tool,
+                         markers=self.markers(demo))
 
     def human_replay(self, demo: Demonstration) -> HumanReplay:
         inst = instance_of(demo)
