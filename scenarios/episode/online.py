@@ -22,7 +22,8 @@ episode, human and robot moving together:
    no human movement) it is untimed (:func:`hold_for_human`): the plan waits at its last
    point outside the *shared workspace* (the points within :data:`SHARED_RADIUS_M` of the
    whole observed path) until the predicted end plus the withdrawal plus
-   :data:`SAFETY_MARGIN_S`.
+   :data:`SAFETY_MARGIN_S`. In a handover (the human waits holding the object out, ``sim.types.Handover``)
+   the hand counts only until its predicted end, where the robot is expected: no withdrawal comes first.
 4. Optionally (``replan_hz``) the method predicts again from each longer
    prefix while the human moves; each new plan is blended into the current
    one over :data:`BLEND_S` (:func:`replanned`); the wait of step 3 is decided with
@@ -230,16 +231,22 @@ def _plan(t: Task, test: Demonstration, train: list, pred: Prediction, t_obs: fl
     (:func:`hold_for_human`), the wait [s] and the seconds the speed limit added."""
     plan, slowed = speed_limited(t.robot_plan(pred.robot, pred.gripper, test, plan_duration(pred, train)[0]),
                                  training_peak_speed(train))
-    return (*_held(t, pred, t_obs, prefix_path, plan, train), slowed)
+    waits = t.human_replay(test).handover is not None
+    return (*_held(t, pred, t_obs, prefix_path, plan, train, waits=waits), slowed)
 
 
-def _held(t: Task, pred: Prediction, t_obs: float, prefix_path: np.ndarray, plan: RobotPlan, train: list
-          ) -> tuple[RobotPlan, float]:
-    """The plan with its wait for the human (:func:`hold_for_human`, :func:`hold_for_predicted_hand`), and the wait."""
+def _held(t: Task, pred: Prediction, t_obs: float, prefix_path: np.ndarray, plan: RobotPlan, train: list,
+          *, waits: bool = False) -> tuple[RobotPlan, float]:
+    """The plan with its wait for the human (:func:`hold_for_human`, :func:`hold_for_predicted_hand`), and the wait.
+
+    ``waits``: the human's movement ends waiting for the robot (a handover: the hand holds the object
+    out where it ends until the robot takes it, ``sim.types.Handover``): the hand counts only while it
+    moves, to its predicted end; there the robot is expected, once the timing slack has passed.
+    """
     path = (pred.info or {}).get("human")
     phase = (pred.info or {}).get("phase")
     t_end = predicted_human_end(pred, t_obs, train)
-    t_gone = t_end + float(getattr(t, "withdraw_s", 0.0))
+    t_gone = t_end + (0.0 if waits else float(getattr(t, "withdraw_s", 0.0)))
     t_clear = t_gone + SAFETY_MARGIN_S
     if path is None or phase is None:  # no predicted future: the whole observed path counts, untimed
         return hold_for_human(plan, prefix_path, t_obs, t_clear)
@@ -291,7 +298,8 @@ def online_fields(t: Task, bound: BoundMethod, train: list[Demonstration], test:
     except TPInferError as exc:
         return {**out, "success": False, "failure": failure_reason("planning failed", exc)}
     out.update(robot_hold_s=hold, predictions=1 + len(updates))
-    res = execute.execute_with_video(t, test, plan, video, observers, robot_start_s=t_obs)
+    res = execute.execute_with_video(t, test, plan, video, observers, robot_start_s=t_obs,
+                                     caption=f"{t.name} | {bound.name} | observed {observe:g}")
     return {**out, **physical_fields(res, test, plan, video)}
 
 
