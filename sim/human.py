@@ -38,8 +38,10 @@ def validate_replay(human: HumanReplay, scene: SceneSpec) -> None:
             raise SimError("HumanReplay.tilt needs a pour_target (the point the bottle pours towards)")
     if human.elbow is not None:
         elbow = np.asarray(human.elbow, dtype=float)
-        if elbow.shape != (t.size, 3) or not np.all(np.isfinite(elbow)):
-            raise SimError(f"HumanReplay.elbow must be finite with shape ({t.size}, 3) in [m], got {elbow.shape}")
+        rows = np.isfinite(elbow).all(axis=1) | np.isnan(elbow).all(axis=1) if elbow.ndim == 2 else None
+        if elbow.shape != (t.size, 3) or not rows.all():
+            raise SimError(f"HumanReplay.elbow must have shape ({t.size}, 3) in [m], each row finite or all NaN "
+                           f"(not seen), got shape {elbow.shape}")
     if not (math.isfinite(float(human.grip_drop)) and float(human.grip_drop) >= 0):
         raise SimError(f"HumanReplay.grip_drop must be a length >= 0 in [m], got {human.grip_drop!r}")
     h = human.handover

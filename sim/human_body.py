@@ -13,7 +13,9 @@ pipeline does with a sparse marker set:
 3. The elbow is the two-link solution (:func:`two_link_elbow`): on the circle
    of points ``upper_arm`` from the shoulder and ``forearm`` from the hand, the
    one lowest and most to the outside (the natural "elbow down and out"); or a
-   recorded elbow marker (``HumanReplay.elbow``) when the recording has one.
+   recorded elbow marker (``HumanReplay.elbow``) when the recording has one (the
+   upper arm points at it; rows of NaN, where it was not seen, take the two-link
+   solution).
 4. The hand capsule stands beside the hand point on the elbow's side (the palm
    behind a held cup), the forearm from the elbow to the wrist (``WRIST_TO_GRIP``
    short of the hand point), the upper arm from the shoulder to the elbow, the
@@ -146,15 +148,14 @@ def body_segments(scene: SceneSpec, hand: np.ndarray, elbow: np.ndarray | None =
     reach = REACH_FRACTION * (body.upper_arm + body.forearm)
     shift = lean(shoulder0, hand, reach, body.max_lean)
     shoulder = shoulder0 + shift
-    if elbow is None:
-        swivel = _unit(np.array([0.0, 0.0, -1.0]) + 0.5 * side, side)
-        el = two_link_elbow(shoulder, hand, body.upper_arm, body.forearm, swivel)
-        up_dir = _unit(el - shoulder, -fwd)
-        fore_dir = _unit(hand - el, fwd)
-    else:
-        el = np.atleast_2d(np.asarray(elbow, dtype=float))
-        up_dir = _unit(el - shoulder, -fwd)
-        fore_dir = _unit(hand - el, fwd)
+    swivel = _unit(np.array([0.0, 0.0, -1.0]) + 0.5 * side, side)
+    el = two_link_elbow(shoulder, hand, body.upper_arm, body.forearm, swivel)
+    if elbow is not None:  # a recorded elbow marker where it was seen (NaN rows: occluded, the two-link one)
+        marker = np.atleast_2d(np.asarray(elbow, dtype=float))
+        seen = np.isfinite(marker).all(axis=1)
+        el[seen] = marker[seen]
+    up_dir = _unit(el - shoulder, -fwd)
+    fore_dir = _unit(hand - el, fwd)
     elbow_pt = shoulder + body.upper_arm * up_dir
     ends["upper_arm"] = (shoulder, elbow_pt)
     ends["forearm"] = (hand - body.forearm * fore_dir, hand - WRIST_TO_GRIP * fore_dir)

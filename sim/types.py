@@ -175,7 +175,8 @@ class HumanReplay:
             perpendicular to the direction to ``pour_target`` (pouring), in [rad].
         pour_target: optional (3,) world point the bottle pours towards.
         elbow: optional (T, 3) recorded elbow marker in world coordinates, in [m]: the arm of
-            ``SceneSpec.human_body`` points at it instead of the two-link solution.
+            ``SceneSpec.human_body`` points at it instead of the two-link solution (a row of NaN:
+            not seen there, the two-link solution).
         grip_drop: how far below the replayed point the hand grips, in [m]: 0 holds a carried
             object from its side (the palm beside the point); > 0 from below (an object offered
             by its base: the palm under it, the forearm ending there).

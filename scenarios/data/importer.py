@@ -338,6 +338,8 @@ def demonstration_from_recording(spec: RecordingSpec, rec: Recording, steps: int
         raise RecordingError(f"{rec.where}: {exc}") from None
     meta = {"instance": inst, "task": spec.task, "position": rec.position, "demo": rec.demo,
             "source": Path(rec.source).name, "event_origin": dict(rec.event_origin)}
+    if rec.human_elbow is not None:  # the recorded elbow on the human's steps (sim.human_body points the arm at it)
+        meta["human_elbow"] = rec.human_elbow.sample(np.linspace(rec.human.start, rec.human.end, steps))
     return Demonstration(human, robot, dict(frames), robot_parts["gripper"], inst.human_duration, meta)
 
 

@@ -147,6 +147,8 @@ class RecordingMapping:
     Args:
         task: the task's name.
         human, robot: the marker or rigid body of the human's and the robot's tracked point.
+        human_elbow: the human's elbow marker, or None: with one, the replayed arm points at it
+            (``sim.human_body``) instead of the two-link solution from the hand.
         frames: ``{frame name: PoseSource}`` (rigid bodies or three markers); ``human`` and
             ``robot`` are the seats.
         objects: ``{object name: ObjectMap}``.
@@ -169,6 +171,7 @@ class RecordingMapping:
     world: Frame = field(default_factory=lambda: Frame.identity(3))
     max_gap_s: float = 0.1
     source: str = "mapping"
+    human_elbow: str | None = None
 
     def __post_init__(self) -> None:
         if self.units is not None and self.units not in LENGTH_UNITS:
@@ -327,7 +330,7 @@ def mapping_from_dict(d: Mapping[str, Any], source: str = "mapping") -> Recordin
     """
     top = ("task", "units", "up", "max_gap_s", "world", "hands", "frames", "objects", "demos")
     k = _Keys(d, "", top, source)
-    hands = _Keys(k.t.get("hands", {}), "hands", ("human", "robot"), source)
+    hands = _Keys(k.t.get("hands", {}), "hands", ("human", "robot", "human_elbow"), source)
     frames = _Keys(k.t.get("frames", {}), "frames", list(k.t.get("frames", {}) or {}), source)
     objects = _Keys(k.t.get("objects", {}), "objects", list(k.t.get("objects", {}) or {}), source)
     demos = k.t.get("demos", [])
@@ -337,6 +340,7 @@ def mapping_from_dict(d: Mapping[str, Any], source: str = "mapping") -> Recordin
         task=k.str("task", what="the task's name"),
         human=hands.str("human", what="the human hand's marker or rigid body"),
         robot=hands.str("robot", what="the robot-demonstration hand's marker or rigid body"),
+        human_elbow=hands.str("human_elbow", None, what="the human's elbow marker"),
         frames={n: _pose_source(v, f"frames.{n}", source, marker_ok=False) for n, v in frames.t.items()},
         objects={n: _object_map(n, v, source) for n, v in objects.t.items()},
         demos=tuple(_demo_entry(i, t, source) for i, t in enumerate(demos)),

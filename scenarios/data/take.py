@@ -218,6 +218,7 @@ class Recording:
         events: ``{name: t}`` [s] from the demonstration's start.
         event_origin: ``{name: "mapping" | "detected"}``.
         end_s: the demonstration's end in the file's time, in [s] (None: unknown).
+        human_elbow: the human's elbow marker over the human's part, or None (the mapping names none).
     """
 
     source: str
@@ -233,11 +234,14 @@ class Recording:
     events: Mapping[str, float] = field(default_factory=dict)
     event_origin: Mapping[str, str] = field(default_factory=dict)
     end_s: float | None = None
+    human_elbow: Track | None = None
 
     def __post_init__(self) -> None:
         for name in ("human", "robot"):
             if not isinstance(getattr(self, name), Track):
                 raise RecordingError(f"Recording.{name} must be a Track")
+        if self.human_elbow is not None and not isinstance(self.human_elbow, Track):
+            raise RecordingError("Recording.human_elbow must be a Track or None")
         for name, fr in self.frames.items():
             if not isinstance(fr, Frame):
                 raise RecordingError(f"Recording.frames[{name!r}] must be a tpinfer.Frame")
@@ -536,6 +540,8 @@ def cut_recording(take: MocapTake, mapping: RecordingMapping, entry: DemoEntry, 
     cut = _Cutter(take, entry, mapping, source)
     _check_parts_told_apart(mapping, entry, cut.where)
     human = cut.track(mapping.human, "the human hand", entry.human_time)
+    elbow = None if mapping.human_elbow is None else cut.track(mapping.human_elbow, "the human's elbow",
+                                                                entry.human_time)
     robot = cut.track(mapping.robot, "the robot-demonstration hand", entry.robot_time)
     _check_distinct_tracks(human, robot, mapping, cut.where, entry.time[0])
     missing = [f for f in spec.frames if f not in mapping.frames]
@@ -553,7 +559,7 @@ def cut_recording(take: MocapTake, mapping: RecordingMapping, entry: DemoEntry, 
     oriented = tuple(n for n in objects if mapping.objects[n].source.resolve(take)[0] != "marker")
     return Recording(source=str(source), task=spec.task, position=entry.position, demo=entry.demo,
                      start_s=entry.time[0], human=human, robot=robot, frames=frames, objects=objects,
-                     oriented=oriented, end_s=entry.time[1])
+                     oriented=oriented, end_s=entry.time[1], human_elbow=elbow)
 
 
 def _check_parts_told_apart(mapping: RecordingMapping, entry: DemoEntry, where: str) -> None:

@@ -235,14 +235,19 @@ class ViaPointTask(Task):
         times = np.linspace(0.0, dur, demo.steps)
         points = demo.human
         tilt = None if inst.tilt is None else np.asarray(inst.tilt, dtype=np.float64)
+        elbow = demo.meta.get("human_elbow")  # a recording's elbow marker (scenarios.data), else None
+        elbow = None if elbow is None else np.asarray(elbow, dtype=np.float64).reshape(-1, 3)
         if self.withdraw_s > 0:
             tw, away = withdrawal(points[-1], inst.setup, self.withdraw_s)
             times = np.concatenate([times, dur + tw])
             points = np.vstack([points, away])
             if tilt is not None:
                 tilt = np.concatenate([tilt, np.full(len(tw), tilt[-1])])
+            if elbow is not None:  # not recorded during the withdrawal: the two-link elbow there
+                elbow = np.vstack([elbow, np.full((len(tw), 3), np.nan)])
         carries = tuple(Carry(c.obj, c.grasp * dur, c.release * dur) for c in inst.carries)
-        return HumanReplay(times=times, points=points, carries=carries, tilt=tilt, pour_target=inst.pour_target)
+        return HumanReplay(times=times, points=points, carries=carries, tilt=tilt, pour_target=inst.pour_target,
+                           elbow=elbow)
 
     def robot_plan(self, robot: np.ndarray, gripper: np.ndarray, demo: Demonstration, duration: float) -> RobotPlan:
         robot = np.asarray(robot, dtype=np.float64)
