@@ -191,7 +191,8 @@ def radius(scene: SceneSpec, part: str) -> float:
 def half_length(scene: SceneSpec, part: str) -> float:
     """Half length of ``part``'s capsule axis, in [m]."""
     body = scene.human_body or HumanBody()
-    return {"hand": HAND_HALF_LENGTH, "forearm": 0.5 * (body.forearm - WRIST_TO_GRIP), "upper_arm": 0.5 * body.upper_arm,
+    return {"hand": HAND_HALF_LENGTH, "forearm": 0.5 * (body.forearm - WRIST_TO_GRIP),
+            "upper_arm": 0.5 * body.upper_arm,
             "torso": 0.5 * body.torso_length}[part]
 
 

@@ -298,6 +298,6 @@ def check_samples(owner: str, times: Any, points: Any) -> tuple[np.ndarray, np.n
 
 
 __all__ = [
-    "OBJECT_KINDS", "Carry", "EpisodeResult", "Handover", "HumanBody", "HumanReplay", "ObjectSpec", "RobotPlan", "SceneSpec",
-    "check_samples",
+    "OBJECT_KINDS", "Carry", "EpisodeResult", "Handover", "HumanBody", "HumanReplay", "ObjectSpec", "RobotPlan",
+    "SceneSpec", "check_samples",
 ]

@@ -19,6 +19,7 @@ from sim.human import HumanPlayer
 from sim.human_body import PARTS, REACH_FRACTION, WRIST_TO_GRIP, body_name, body_segments, lean, two_link_elbow
 from sim.types import HumanBody, HumanReplay, SceneSpec
 
+
 def _unit_rows(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v, axis=1, keepdims=True)
 

@@ -174,7 +174,8 @@ class EpisodeRecord:
         for name in ("task_error_m", "rmse_m", "jerk", "tracking_rmse_m", "held_floor_lift_m", "method_fit_s",
                      "method_predict_s", "observe", "robot_start_s", "completion_time_s", "human_idle_s",
                      "min_human_robot_distance_m", "robot_hold_s", "phase_estimate", "robot_duration_s",
-                     "demo_robot_duration_s", "plan_slowed_s", "physics_wall_s", "min_separation_margin_m", "handover_s"):
+                     "demo_robot_duration_s", "plan_slowed_s", "physics_wall_s", "min_separation_margin_m",
+                     "handover_s"):
             setattr(self, name, _finite_or_none(getattr(self, name)))
         self.sim_time_s = _finite_or_none(self.sim_time_s) or 0.0
         self.wall_time_s = _finite_or_none(self.wall_time_s) or 0.0
