@@ -144,6 +144,7 @@ class Episode:
         self.robot_held: str | None = None  # the object the robot's fingers closed on (None while open)
         self._live: HumanPlayer | None = None  # a human replayed while the robot moves
         self.handover: HandoverRule | None = None  # the release rule of a replay that offers an object
+        self.speed_scaling: Any = None  # slows plans to keep the separation (sim.speed_scaling), or None
         self._record()
         self._wall += _time.perf_counter() - t0
 
@@ -372,15 +373,23 @@ class Episode:
 
     def _track(self, plan: RobotPlan, ik: ArmIK, site_id: int, targets: ControlTargets, fingers: FingerController,
                monitor: TrackingMonitor, offset: np.ndarray) -> None:
-        """The control loop of :meth:`execute`: one IK step, servo and finger command, physics and checks a step."""
+        """The control loop of :meth:`execute`: one IK step, servo and finger command, physics and checks a step.
+
+        With :attr:`speed_scaling` the plan's progress per step may fall below one step (the robot
+        keeps its separation from the human, :mod:`sim.speed_scaling`): the targets are then
+        interpolated between plan steps; the seconds lost go to ``info["separation_slowed_s"]``.
+        """
         d = self.data
         t_plan0 = self.time + targets.n_approach * self.control_dt
         comp = InHandCompensation()
         held: int | None = None
         was_closed = self._gripper_closed
-        for k in range(len(targets)):
-            target = targets.positions[k]
-            closed = bool(targets.closed[k])
+        scaling = self.speed_scaling
+        if scaling is not None:
+            scaling.lost_s = 0.0
+        n, k, frac, logged = len(targets), 0, 0.0, -1
+        while k < n:
+            target, closed = self._target_at(targets, k, frac), bool(targets.closed[k])
             if plan.compensate_in_hand and held is not None:  # declared option (sim.types.RobotPlan)
                 centre = d.site_xpos[self._centre_site[self._free[held][0]]]
                 target = target + comp.update(d.site_xpos[site_id], centre, offset)
@@ -408,9 +417,31 @@ class Episode:
             if why is not None:
                 self.failure = why
                 return
-            if self._plan_log.due(k, targets.n_approach):
+            if k != logged and self._plan_log.due(k, targets.n_approach):
                 self._plan_log.record(site_now, offset, self.time - t_plan0,
                                       plan.site == "tool" and self._tool_touching())
+            logged = k
+            k, frac = self._progress(targets, k, frac, scaling)
+        if scaling is not None:
+            self.info["separation_slowed_s"] = self.info.get("separation_slowed_s", 0.0) + scaling.lost_s
+
+    def _target_at(self, targets: ControlTargets, k: int, frac: float) -> np.ndarray:
+        """The site target ``frac`` of the way from plan step ``k`` to the next, in [m]."""
+        if frac <= 0.0 or k + 1 >= len(targets):
+            return targets.positions[k]
+        return targets.positions[k] + frac * (targets.positions[k + 1] - targets.positions[k])
+
+    def _progress(self, targets: ControlTargets, k: int, frac: float, scaling: Any) -> tuple[int, float]:
+        """The plan position after this control step: one step, or less under :attr:`speed_scaling`."""
+        if scaling is None:
+            return k + 1, 0.0
+        step = targets.positions[min(k + 1, len(targets) - 1)] - targets.positions[k]
+        rate = scaling.rate(float(np.linalg.norm(step)) / self.control_dt, self.control_dt)
+        if rate >= 1.0 and frac == 0.0:
+            return k + 1, 0.0
+        frac += rate
+        whole = math.floor(frac + 1e-9)
+        return k + whole, max(0.0, frac - whole)
 
     def _nearest_object(self, p: np.ndarray) -> int | None:
         """Index (in the free-object list) of the object whose centre is nearest ``p`` within HOLD_RADIUS."""
@@ -541,6 +572,7 @@ def execute_plan(
     robot_start_s: float | None = None,
     safety_predicate: bool = False,
     separation: Any = None,
+    keep_separation: bool = True,
 ) -> EpisodeResult:
     """Build the scene, replay the human, settle, execute the plan, settle again and score.
 
@@ -561,7 +593,10 @@ def execute_plan(
     ``robot_end_s`` (the plan's first and last control step, approach included, from the
     episode's start). With ``safety_predicate`` the predicates ``no_contact_with_human`` and
     ``separation_kept`` join ``predicates`` (``scenarios.episode.execute`` adds both to every
-    protocol episode's record).
+    protocol episode's record). With ``keep_separation`` (the default) the controller slows the
+    plan whenever the robot would come closer than the protective distance
+    (:class:`sim.speed_scaling.SeparationSpeedScaling`, from the human's current pose and speed):
+    ``info["separation_slowed_s"]`` is the time it lost.
 
     ``observers`` are ``(fn, hz)`` pairs passed to :meth:`Episode.add_observer`
     (e.g. a :class:`sim.render.VideoObserver`, which checks its file when it is
@@ -570,6 +605,7 @@ def execute_plan(
     (``scenarios.protocol.run_episode`` is the protocol's episode: predict, then this.)
     """
     from sim.safety import PREDICATE, SEPARATION_PREDICATE, HumanProximityMonitor
+    from sim.speed_scaling import SeparationSpeedScaling
 
     t0 = _time.perf_counter()
     ep = Episode(scene)
@@ -577,6 +613,8 @@ def execute_plan(
         ep.add_observer(fn, hz)
     monitor = HumanProximityMonitor(ep, separation)
     ep.add_observer(monitor, 1.0 / ep.control_dt)
+    if keep_separation:
+        ep.speed_scaling = SeparationSpeedScaling(monitor)
     if robot_start_s is not None and human is not None and plan is not None:
         monitor.count_from = float(robot_start_s)
         ep.run_together(human, plan, robot_start_s)

@@ -21,9 +21,14 @@ human's,
 where ``v_r`` is the robot geom's speed toward the human (``max(0, v . n)``),
 ``v_h`` the human part's speed toward the robot, ``T_r`` the reaction time,
 ``T_s`` the stopping time and ``C`` a margin (:class:`SeparationPolicy`). A
-sample violates the separation when ``d < S_p`` while that robot geom moves
-(faster than ``rest_speed``): a robot at rest may be approached, as in the
-standard. Speeds are finite differences of the geoms' centres between samples.
+sample where ``d < S_p`` while that robot geom moves (faster than
+``rest_speed``) is a breach; it is a violation unless the arm is at rest (its
+links, the fingers' own opening and closing aside) within ``T_r + T_s`` of it,
+which is what the protective distance is for: the robot must stop before the
+human can reach it. A robot at rest may be
+approached, as in the standard. Speeds are the displacements of the geoms'
+centres over the last 0.1 s of samples (:data:`VELOCITY_WINDOW_S`), as a
+tracker would smooth them.
 
 :class:`HumanProximityMonitor` is an episode observer (``Episode.add_observer``,
 at the control rate). Each sample it bounds every pair's distance from below by
@@ -36,6 +41,7 @@ Distances are in [m]; :data:`DISTANCE_CUTOFF` caps them.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
@@ -50,6 +56,8 @@ from sim.scene import weld_name
 DISTANCE_CUTOFF = 1.0
 #: A signed distance at or below this is a contact, in [m].
 CONTACT_DISTANCE = 0.0
+#: Window of the geoms' velocity estimate, in [s] (:meth:`HumanProximityMonitor._velocities`).
+VELOCITY_WINDOW_S = 0.1
 #: Name of the contact predicate the episode adds to every task's predicates.
 PREDICATE = "no_contact_with_human"
 #: Name of the separation predicate (:class:`SeparationPolicy`).
@@ -149,7 +157,8 @@ class HumanProximityMonitor:
             ``"torso"`` or ``"object:<name>"`` for an object the human held).
         first_contact: simulated time of the first sample at or below
             :data:`CONTACT_DISTANCE`, in [s], or None; ``contact_part``: its part.
-        violation: the first :class:`Violation` of the separation, or None.
+        violation: the first :class:`Violation` of the separation (a breach the robot did not stop
+            for within ``T_r + T_s``; its time is the breach's), or None.
         min_margin: smallest ``d - S_p`` over the samples where a robot geom moved, in [m].
         count_from: samples before this simulated time [s] are not counted: the episode sets it to
             the robot's start. The robot resting in its home pose before its plan starts cannot be
@@ -167,6 +176,8 @@ class HumanProximityMonitor:
         self._parts = human_part_geoms(m)
         self._hand = sorted(self._parts)
         self._robot = sorted(g for g in ep.robot_geom_ids if m.geom_contype[g] or m.geom_conaffinity[g])
+        fingers = set(getattr(ep, "finger_geom_ids", ()))
+        self._arm = np.asarray([g for g in self._robot if g not in fingers], dtype=int)  # at rest: the arm stopped
         self._objects: dict[str, list[int]] = {}
         self._welds: dict[str, int] = {}
         for o in ep.scene.objects:
@@ -178,17 +189,20 @@ class HumanProximityMonitor:
                 self._parts.setdefault(g, f"object:{name}")
         self._ep = ep
         self._fromto = np.zeros(6)
-        self._prev: tuple[float, np.ndarray] | None = None
+        self._history: deque[tuple[float, np.ndarray]] = deque()  # (time [s], geom_xpos) of recent samples
         self.min_distance = DISTANCE_CUTOFF
         self.min_time: float | None = None
         self.min_part: str | None = None
         self.first_contact: float | None = None
         self.contact_part: str | None = None
         self.violation: Violation | None = None
+        self._breach: Violation | None = None  # the first sample of a breach not yet judged
         self.min_margin = math.inf
         self.count_from = 0.0
         self.exempt: frozenset[str] = frozenset()
         self.exchanging = False
+        self.near: list[tuple[float, float]] = []  # (distance [m], human speed toward the robot [m/s]) of near pairs
+        self.lookahead_speed = 0.0  # a robot speed [m/s] whose protective distance the near pairs cover
 
     def human_geoms(self) -> list[int]:
         """The human side now: the safety capsules and the objects whose carry weld is active."""
@@ -211,12 +225,17 @@ class HumanProximityMonitor:
         return self._pairs(np.inf, None)[0]
 
     def _velocities(self) -> np.ndarray:
-        """(ngeom, 3) velocities of every geom's centre since the last sample, in [m/s] (zeros at the first)."""
+        """(ngeom, 3) velocities of every geom's centre, in [m/s]: the displacement over the last
+        :data:`VELOCITY_WINDOW_S` of samples (a tracker's smoothing: the replayed mocap's noise would
+        make single-step differences spike), zeros at the first sample."""
         t, pos = float(self.data.time), self.data.geom_xpos.copy()
-        prev, self._prev = self._prev, (t, pos)
-        if prev is None or t - prev[0] <= 1e-9:
+        self._history.append((t, pos))
+        while len(self._history) > 2 and t - self._history[1][0] >= VELOCITY_WINDOW_S - 1e-9:
+            self._history.popleft()
+        t0, p0 = self._history[0]
+        if t - t0 <= 1e-9:
             return np.zeros_like(pos)
-        return (pos - prev[1]) / (t - prev[0])
+        return (pos - p0) / (t - t0)
 
     def _pairs(self, beat: float, vel: np.ndarray | None) -> tuple[float, int, tuple[float, int, float, float]]:
         """The nearest pair below ``beat`` ``(distance, human geom)`` and, with ``vel``, the pair with the
@@ -230,21 +249,26 @@ class HumanProximityMonitor:
         lower = gap - m.geom_rbound[hum][:, None] - m.geom_rbound[rob][None, :]
         limit = min(beat, DISTANCE_CUTOFF)
         if vel is not None:
-            sp = self.policy.bound(float(np.linalg.norm(vel[rob], axis=1).max()),
-                                   float(np.linalg.norm(vel[hum], axis=1).max()))
+            v_hum = float(np.linalg.norm(vel[hum], axis=1).max())
+            sp = self.policy.bound(max(float(np.linalg.norm(vel[rob], axis=1).max()), self.lookahead_speed), v_hum)
             limit = max(limit, min(sp, DISTANCE_CUTOFF))
+            self.near = []
         rest = self.policy.rest_speed_mps
         for i, j in zip(*np.nonzero(lower < limit), strict=True):
             gh, gr = int(hum[i]), int(rob[j])
             dist = float(mujoco.mj_geomDistance(m, d, gh, gr, DISTANCE_CUTOFF, self._fromto))
             if dist < best:
                 best, best_g = dist, gh
-            if vel is None or np.linalg.norm(vel[gr]) <= rest:
+            if vel is None:
                 continue
             n = self._fromto[0:3] - self._fromto[3:6]  # from the robot's nearest point to the human's
             nn = float(np.linalg.norm(n))
             n = n / nn if nn > 1e-9 else (d.geom_xpos[gh] - d.geom_xpos[gr]) / max(float(gap[i, j]), 1e-9)
-            sp = self.policy.protective_distance(max(0.0, float(vel[gr] @ n)), max(0.0, -float(vel[gh] @ n)))
+            v_h = max(0.0, -float(vel[gh] @ n))
+            self.near.append((dist, v_h))
+            if np.linalg.norm(vel[gr]) <= rest:
+                continue
+            sp = self.policy.protective_distance(max(0.0, float(vel[gr] @ n)), v_h)
             if dist - sp < worst[0]:
                 worst = (dist - sp, gh, dist, sp)
         return best, best_g, worst
@@ -265,8 +289,22 @@ class HumanProximityMonitor:
             self.first_contact, self.contact_part = t, self.part(g)
         if not self.exchanging:
             self.min_margin = min(self.min_margin, margin)
-        if margin < 0 and self.violation is None and not self.exchanging:
-            self.violation = Violation(t, self.part(gm), d_sep, sp)
+        self._judge(t, margin, Violation(t, self.part(gm), d_sep, sp) if margin < 0 else None, vel)
+
+    def _judge(self, t: float, margin: float, breach: Violation | None, vel: np.ndarray) -> None:
+        """A breach (a moving robot within the protective distance) becomes a violation unless the robot
+        is at rest within ``T_r + T_s`` of it, as the protective distance assumes (ISO/TS 15066)."""
+        if self.violation is not None:
+            return
+        arm = self._arm
+        at_rest = arm.size == 0 or float(np.linalg.norm(vel[arm], axis=1).max()) <= self.policy.rest_speed_mps
+        if self._breach is not None:
+            if at_rest or self.exchanging:
+                self._breach = None  # the robot stopped in time (or the exchange began): kept
+            elif t - self._breach.time > self.policy.reaction_time_s + self.policy.stopping_time_s + 1e-9:
+                self.violation = self._breach
+        elif breach is not None and not self.exchanging:
+            self._breach = breach
 
     @property
     def no_contact(self) -> bool:

@@ -92,3 +92,13 @@ def test_online_the_robot_is_held_only_until_the_hands_predicted_end():
     assert part.success and part.predicates["separation_kept"] and part.predicates["no_contact_with_human"]
     assert part.robot_start_s < full.robot_start_s - 1.5
     assert part.handover_s < full.handover_s - 0.5
+
+
+def test_the_hand_at_rest_ends_the_observed_movement():
+    """The online rule for a waiting human: the first time the observed hand stays within 3 mm for 0.25 s."""
+    from scenarios.episode.online import REST_WINDOW_S, rest_time
+
+    _, demo = _demo()
+    t_rest = rest_time(demo, 0.5 * demo.duration)
+    assert demo.duration - 0.4 < t_rest <= demo.duration + REST_WINDOW_S + 0.02
+    assert rest_time(demo, demo.duration + 1.0) is not None  # held still after the recording: still at rest

@@ -27,6 +27,7 @@ from sim.safety import (
     human_part_geoms,
     safety_reason,
 )
+from sim.speed_scaling import SeparationSpeedScaling
 from sim.types import HumanReplay, ObjectSpec, RobotPlan, SceneSpec
 
 BASE = (0.0, -0.30, 0.75)
@@ -58,7 +59,7 @@ def _plan() -> RobotPlan:
 
 @pytest.mark.slow
 def test_a_robot_started_too_early_touches_the_human_and_fails():
-    res = execute_plan(SCENE, _human(), _plan(), {}, robot_start_s=0.0, safety_predicate=True)
+    res = execute_plan(SCENE, _human(), _plan(), {}, robot_start_s=0.0, safety_predicate=True, keep_separation=False)
     assert res.predicates[PREDICATE] is False and not res.success
     assert res.info["min_human_robot_distance_m"] <= 0.0
     assert 1.0 <= res.info["human_contact_s"] <= 3.5
@@ -122,7 +123,7 @@ def _through_forearm(offset: tuple[float, float, float]) -> RobotPlan:
 @pytest.mark.slow
 def test_a_robot_moving_through_the_forearm_fails_and_says_so():
     res = execute_plan(ARM_SCENE, _arm_human(), _through_forearm((0.0, 0.0, -0.06)), {}, robot_start_s=0.0,
-                       safety_predicate=True)
+                       safety_predicate=True, keep_separation=False)
     assert not res.success and res.predicates[PREDICATE] is False
     assert res.info["human_contact_part"] == "forearm" and 1.0 <= res.info["human_contact_s"] <= 3.0
     assert res.predicates[SEPARATION_PREDICATE] is False
@@ -130,19 +131,31 @@ def test_a_robot_moving_through_the_forearm_fails_and_says_so():
 
 
 @pytest.mark.slow
-def test_the_same_plan_held_until_the_arm_clears_succeeds():
-    res = execute_plan(ARM_SCENE, _arm_human(), _through_forearm((0.0, 0.0, -0.06)), {}, robot_start_s=4.5,
-                       safety_predicate=True)
+@pytest.mark.parametrize("start,keep", [(4.5, False), (0.0, True)])
+def test_the_same_plan_held_until_the_arm_clears_succeeds(start, keep):
+    """Started after the arm left, or started at once and held by the controller's speed and separation
+    reaction (sim.speed_scaling) while the arm is in the way."""
+    res = execute_plan(ARM_SCENE, _arm_human(), _through_forearm((0.0, 0.0, -0.06)), {}, robot_start_s=start,
+                       safety_predicate=True, keep_separation=keep)
     assert res.success and res.info["human_contact_s"] is None and res.info["separation_violation"] is None
     assert res.info["closest_human_part"] in PARTS and res.info["min_human_robot_distance_m"] > 0.05
     assert safety_reason(res.info) is None
+    if keep:  # held about while the arm stayed (1-3 s), then on along the same path
+        assert 1.0 < res.info["separation_slowed_s"] < 3.5 and res.info["robot_end_s"] > 4.0
+
+
+@pytest.mark.slow
+def test_the_controller_holds_a_robot_started_too_early_until_the_hand_leaves():
+    res = execute_plan(SCENE, _human(), _plan(), {}, robot_start_s=0.0, safety_predicate=True)
+    assert res.success and res.info["human_contact_s"] is None and res.info["separation_violation"] is None
+    assert res.info["separation_slowed_s"] > 1.0
 
 
 @pytest.mark.slow
 def test_passing_close_and_fast_without_touching_breaks_the_separation_only():
     """Above the forearm (no contact) but closer than the protective distance while both move."""
     res = execute_plan(ARM_SCENE, _arm_human(), _through_forearm((0.0, 0.0, 0.09)), {}, robot_start_s=0.0,
-                       safety_predicate=True)
+                       safety_predicate=True, keep_separation=False)
     v = res.info["separation_violation"]
     assert res.predicates[PREDICATE] is True and res.predicates[SEPARATION_PREDICATE] is False
     assert v["distance_m"] < v["required_m"] and v["distance_m"] > 0 and v["part"] in PARTS
@@ -150,7 +163,7 @@ def test_passing_close_and_fast_without_touching_breaks_the_separation_only():
     # a policy that asks for nothing (no reaction, no stop, no margin) is kept by the same episode
     lax = SeparationPolicy(reaction_time_s=0.0, stopping_time_s=0.0, margin_m=0.0)
     res = execute_plan(ARM_SCENE, _arm_human(), _through_forearm((0.0, 0.0, 0.09)), {}, robot_start_s=0.0,
-                       safety_predicate=True, separation=lax)
+                       safety_predicate=True, separation=lax, keep_separation=False)
     assert res.predicates[SEPARATION_PREDICATE] is True
 
 
@@ -161,3 +174,23 @@ def test_the_protective_distance_follows_iso_ts_15066():
     assert SeparationPolicy(human_speed_mps=1.6).protective_distance(0.0, 0.0) == pytest.approx(1.6 * 0.3 + 0.05)
     with pytest.raises(SimError, match="margin_m"):
         SeparationPolicy(margin_m=-1.0)
+
+
+class _Monitor:
+    """The fields of sim.safety.HumanProximityMonitor that the speed scaling reads."""
+
+    def __init__(self, near, exchanging=False):
+        self.policy, self.near, self.exchanging, self.lookahead_speed = SeparationPolicy(), near, exchanging, 0.0
+
+
+def test_the_speed_scaling_keeps_the_protective_distance_it_is_told():
+    p = SeparationPolicy()
+    # at 0.20 m, a human coming at 0.1 m/s: room for the robot's terms 0.20 - 0.02 - 0.05 - 0.1 * 0.3 = 0.10 m
+    s = SeparationSpeedScaling(_Monitor([(0.20, 0.1), (0.5, 0.0)]))
+    assert s.allowed_speed() == pytest.approx(0.10 / (p.reaction_time_s + 0.5 * p.stopping_time_s))
+    assert s.rate(0.8, 0.01) == pytest.approx(0.5 / 0.8) and s.rate(1.0, 0.01) == pytest.approx(0.5)
+    assert s.rate(0.4, 0.01) == 1.0  # slow enough already
+    assert SeparationSpeedScaling(_Monitor([(0.05, 0.0)])).rate(0.1, 0.01) == 0.0  # too close: held
+    assert SeparationSpeedScaling(_Monitor([(0.05, 0.0)], exchanging=True)).rate(0.1, 0.01) == 1.0
+    held = SeparationSpeedScaling(_Monitor([(0.05, 0.0)]), max_slowdown_s=0.05)
+    assert [held.rate(0.1, 0.01) for _ in range(7)][-1] == 1.0  # after 0.05 s lost it lets the plan go on

@@ -127,6 +127,7 @@ def fluency_fields(info: dict[str, Any], demo: Demonstration) -> dict[str, float
     robot and human geoms over the episode, in [m] (``sim.safety``, capped at 1 m), with
     ``closest_human_part``, ``separation_violation`` and ``min_separation_margin_m``.
     ``handover_s``: when the human let go of an offered object (a handover, ``sim.handover``).
+    ``separation_slowed_s``: the time the controller lost keeping the separation (``sim.speed_scaling``).
     None where the episode did not get that far.
     """
     start, end = info.get("robot_start_s"), info.get("robot_end_s")
@@ -139,6 +140,7 @@ def fluency_fields(info: dict[str, Any], demo: Demonstration) -> dict[str, float
         "min_human_robot_distance_m": None if dist is None else float(dist),
         "closest_human_part": info.get("closest_human_part"),
         "handover_s": None if info.get("handover_s") is None else float(info["handover_s"]),
+        "separation_slowed_s": info.get("separation_slowed_s"),
         "separation_violation": info.get("separation_violation"),
         "min_separation_margin_m": info.get("min_separation_margin_m"),
     }

@@ -27,7 +27,11 @@ episode, human and robot moving together:
 4. Optionally (``replan_hz``) the method predicts again from each longer
    prefix while the human moves; each new plan is blended into the current
    one over :data:`BLEND_S` (:func:`replanned`); the wait of step 3 is decided with
-   the first prediction (replanning moves the points, not the timing). The plan is composed before
+   the first prediction (replanning moves the points, not the timing). The plan then runs over the
+   training demonstrations' mean duration, not longer at their pace for the first prediction's path
+   (later predictions replace its points: a poor first prediction's long path timed a handover plan
+   15.8 s where the training mean was 11.5 s); the blended plan's steps are held to the training's
+   peak speed (:func:`scenarios.episode.plan.speed_limited`), which only slows it. The plan is composed before
    the physics runs, which is equivalent to replanning online: a plan point
    executed at time t is made only of predictions from prefixes observed by t.
 5. ``sim.episode.execute_plan(..., robot_start_s=...)`` runs both; the safety
@@ -54,6 +58,7 @@ from scenarios.methods import PARTIAL_RATE_HZ, BoundMethod, PartialObservationEr
 from scenarios.tasks.base import Task
 from sim.types import RobotPlan
 from tpinfer import Demonstration, Frame, Prediction, TPInferError
+from tpinfer.demonstration import resample
 
 #: Robot plan points within this of the human's path are in the shared workspace, in [m].
 SHARED_RADIUS_M = 0.25
@@ -224,15 +229,15 @@ def _predict(bound: BoundMethod, test: Demonstration, known: dict[str, Frame], t
     return pred, time.perf_counter() - t0, None
 
 
-def _plan(t: Task, test: Demonstration, train: list, pred: Prediction, t_obs: float, prefix_path: np.ndarray
-          ) -> tuple[RobotPlan, float, float]:
-    """The first prediction's plan (its duration from :func:`scenarios.episode.plan.plan_duration`, its steps
-    limited to the training's peak speed: :func:`scenarios.episode.plan.speed_limited`) with its wait
+def _plan(t: Task, test: Demonstration, train: list, pred: Prediction, t_obs: float, prefix_path: np.ndarray,
+          duration: float) -> tuple[RobotPlan, float, float]:
+    """The first prediction's plan over ``duration`` [s] (:func:`scenarios.episode.plan.plan_duration`), its steps
+    limited to the training's peak speed (:func:`scenarios.episode.plan.speed_limited`), with its wait
     (:func:`hold_for_human`), the wait [s] and the seconds the speed limit added."""
-    plan, slowed = speed_limited(t.robot_plan(pred.robot, pred.gripper, test, plan_duration(pred, train)[0]),
-                                 training_peak_speed(train))
-    waits = t.human_replay(test).handover is not None
-    return (*_held(t, pred, t_obs, prefix_path, plan, train, waits=waits), slowed)
+    plan, slowed = speed_limited(t.robot_plan(pred.robot, pred.gripper, test, duration), training_peak_speed(train))
+    if t.human_replay(test).handover is not None:  # a handover: the controller's separation reaction alone
+        return plan, 0.0, slowed
+    return (*_held(t, pred, t_obs, prefix_path, plan, train), slowed)
 
 
 def _held(t: Task, pred: Prediction, t_obs: float, prefix_path: np.ndarray, plan: RobotPlan, train: list,
@@ -259,18 +264,55 @@ def _held(t: Task, pred: Prediction, t_obs: float, prefix_path: np.ndarray, plan
 
 
 def _updates(bound: BoundMethod, test: Demonstration, known: dict[str, Frame], t_obs: float,
-             replan_hz: float | None) -> list[tuple[float, np.ndarray, np.ndarray]]:
-    """Later predictions ``(t_k, robot (T, 3), gripper (T,))`` every ``1 / replan_hz`` s while the human moves."""
+             replan_hz: float | None, *, waits: bool = False) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    """Later predictions ``(t_k, robot (T, 3), gripper (T,))`` every ``1 / replan_hz`` s while the human moves.
+
+    ``waits`` (a human who holds the object out for the robot): once the observed hand has come to
+    rest (:func:`rest_time`), its movement is over; the last update is then the method's prediction
+    from the whole movement observed (:meth:`BoundMethod.predict`, as offline), none after it.
+    """
     out = []
     if not replan_hz:
         return out
+    t_rest = rest_time(test, t_obs) if waits else None
+    t_end = float(test.duration) if t_rest is None else t_rest
     t_k = t_obs + 1.0 / replan_hz
-    while t_k < float(test.duration) - 1e-9:
+    while t_k < t_end - 1e-9:
         pred, _, failure = _predict(bound, test, known, t_k, t_k / float(test.duration))
         if failure is None:
             out.append((t_k, pred.robot, pred.gripper))
         t_k += 1.0 / replan_hz
+    if t_rest is not None:
+        seen = human_prefix(test, t_rest, PARTIAL_RATE_HZ)
+        whole = Demonstration(resample(seen, test.steps), test.robot, dict(test.frames), test.gripper, t_rest,
+                              dict(test.meta))
+        try:
+            pred = bound.predict(whole, known)
+        except Exception:  # a method that fails here keeps its partial predictions
+            return out
+        out.append((t_rest, pred.robot, pred.gripper))
     return out
+
+
+#: The observed hand is at rest when it moved less than this over :data:`REST_WINDOW_S`, in [m].
+REST_DISPLACEMENT_M = 0.003
+REST_WINDOW_S = 0.25
+
+
+def rest_time(test: Demonstration, t_from: float, rate_hz: float = PARTIAL_RATE_HZ) -> float | None:
+    """The first time [s] after ``t_from`` at which the observed hand has stayed within
+    :data:`REST_DISPLACEMENT_M` of where it is for :data:`REST_WINDOW_S` (the human holds still), from the
+    prefix as observed (sampled at ``rate_hz``, held at its last point after the recording), or None."""
+    horizon = float(test.duration) + 2.0 * REST_WINDOW_S
+    path = human_prefix(test, horizon, rate_hz)
+    times = np.arange(len(path)) / rate_hz
+    n = max(1, round(REST_WINDOW_S * rate_hz))
+    for i in range(n, len(path)):
+        if times[i] < t_from + REST_WINDOW_S - 1e-9:
+            continue
+        if np.linalg.norm(path[i - n:i + 1] - path[i], axis=1).max() <= REST_DISPLACEMENT_M:
+            return float(times[i])
+    return None
 
 
 def online_fields(t: Task, bound: BoundMethod, train: list[Demonstration], test: Demonstration,
@@ -284,13 +326,13 @@ def online_fields(t: Task, bound: BoundMethod, train: list[Demonstration], test:
     if failure is not None:
         return {**out, "failure": failure}
     phase = (pred.info or {}).get("phase")
-    duration, source = plan_duration(pred, train)
+    duration, source = plan_duration(pred, train, pace=not replan_hz)
     out.update(**prediction_fields(t, test, pred, known, duration), phase_estimate=None if phase is None else
                float(phase), robot_duration_s=duration, robot_duration_source=source,
                demo_robot_duration_s=robot_duration(test))
     try:
-        plan, hold, slowed = _plan(t, test, train, pred, t_obs, human_prefix(test, t_obs, PARTIAL_RATE_HZ))
-        updates = _updates(bound, test, known, t_obs, replan_hz)
+        plan, hold, slowed = _plan(t, test, train, pred, t_obs, human_prefix(test, t_obs, PARTIAL_RATE_HZ), duration)
+        updates = _updates(bound, test, known, t_obs, replan_hz, waits=t.human_replay(test).handover is not None)
         if updates:  # the blended predictions are held to the same speed limit (it only ever slows the plan)
             plan, more = speed_limited(replanned(plan, t_obs, updates), training_peak_speed(train))
             slowed += more

@@ -52,8 +52,13 @@ def path_length(points: np.ndarray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(np.asarray(points, dtype=np.float64), axis=0), axis=1)))
 
 
-def plan_duration(prediction: Prediction, train: Sequence[Demonstration]) -> tuple[float, str]:
-    """The plan's duration in [s] and its source (module docstring): from the prediction and the training set."""
+def plan_duration(prediction: Prediction, train: Sequence[Demonstration], *, pace: bool = True) -> tuple[float, str]:
+    """The plan's duration in [s] and its source (module docstring): from the prediction and the training set.
+
+    ``pace=False``: the training mean even where the prediction's path is longer (an online plan
+    whose points later predictions replace: the first prediction's path length says nothing of
+    theirs; the blended plan's steps are held to the training's peak speed instead).
+    """
     own = (prediction.info or {}).get("robot_duration_s")
     if own is not None:
         try:
@@ -66,7 +71,7 @@ def plan_duration(prediction: Prediction, train: Sequence[Demonstration]) -> tup
     lengths = np.array([path_length(d.robot) for d in train], dtype=np.float64)
     mean = float(np.mean(durations))
     ok = lengths > 0
-    if ok.any():
+    if pace and ok.any():
         paced = path_length(prediction.robot) * float(np.median(durations[ok] / lengths[ok]))
         if paced > mean:
             return paced, "pace"

@@ -85,6 +85,8 @@ class EpisodeRecord:
             (``sim.safety.SeparationPolicy``): ``{"time_s", "part", "distance_m", "required_m"}``, or None.
         min_separation_margin_m: the least distance minus protective distance over the samples
             where the robot moved near the human, in [m]; None: it never came within it.
+        separation_slowed_s: the seconds the controller's speed and separation reaction added to the robot's
+            plan (``sim.speed_scaling``: slowed or held while the human was near), or None.
         handover_s: in a handover, when the human let go of the offered object (the robot's grasp
             held it: ``sim.handover``), from the human's start, in [s]; None: no handover, or none happened.
         robot_hold_s: how long the robot's plan waits for the human before entering the shared
@@ -146,6 +148,7 @@ class EpisodeRecord:
     separation_violation: dict[str, Any] | None = None
     min_separation_margin_m: float | None = None
     handover_s: float | None = None
+    separation_slowed_s: float | None = None
     robot_hold_s: float | None = None
     phase_estimate: float | None = None
     predictions: int | None = None
@@ -175,7 +178,7 @@ class EpisodeRecord:
                      "method_predict_s", "observe", "robot_start_s", "completion_time_s", "human_idle_s",
                      "min_human_robot_distance_m", "robot_hold_s", "phase_estimate", "robot_duration_s",
                      "demo_robot_duration_s", "plan_slowed_s", "physics_wall_s", "min_separation_margin_m",
-                     "handover_s"):
+                     "handover_s", "separation_slowed_s"):
             setattr(self, name, _finite_or_none(getattr(self, name)))
         self.sim_time_s = _finite_or_none(self.sim_time_s) or 0.0
         self.wall_time_s = _finite_or_none(self.wall_time_s) or 0.0
