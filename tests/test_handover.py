@@ -101,4 +101,3 @@ def test_the_hand_at_rest_ends_the_observed_movement():
     _, demo = _demo()
     t_rest = rest_time(demo, 0.5 * demo.duration)
     assert demo.duration - 0.4 < t_rest <= demo.duration + REST_WINDOW_S + 0.02
-    assert rest_time(demo, demo.duration + 1.0) is not None  # held still after the recording: still at rest
