@@ -71,7 +71,7 @@ DIMENSIONS: tuple[str, ...] = ("task", "method", "protocol", "seed", "position",
 FILTERS: dict[str, str] = {"tasks": "task", "methods": "method", "protocols": "protocol", "seeds": "seed",
                            "positions": "position", "vary": "vary", "observe": "observe", "flagged": "flagged"}
 #: The thesis' order of the tasks (others follow, sorted).
-TASK_ORDER: tuple[str, ...] = ("cuppile", "tower", "drink", "signature")
+TASK_ORDER: tuple[str, ...] = ("cuppile", "tower", "drink", "signature", "handover")
 FLAG_VALUES: tuple[str, ...] = ("flagged", "not flagged", "not reported")
 STATS: dict[str, Callable[[np.ndarray], float]] = {
     "median": np.median, "mean": np.mean, "min": np.min, "max": np.max,
