@@ -237,6 +237,21 @@ class HumanProximityMonitor:
             return np.zeros_like(pos)
         return (pos - p0) / (t - t0)
 
+    def _lower_bounds(self, hum: np.ndarray, rob: np.ndarray) -> np.ndarray:
+        """(H, R) lower bounds of the pairs' distances, in [m]: a robot geom's bounding sphere against a human
+        capsule's axis segment (its radius), else against the human geom's bounding sphere."""
+        m, d = self.model, self.data
+        c_r = d.geom_xpos[rob]  # (R, 3)
+        c_h = d.geom_xpos[hum]  # (H, 3)
+        half = np.where(m.geom_type[hum] == mujoco.mjtGeom.mjGEOM_CAPSULE, m.geom_size[hum, 1], 0.0)
+        radius = np.where(half > 0, m.geom_size[hum, 0], m.geom_rbound[hum])
+        axis = d.geom_xmat[hum].reshape(-1, 3, 3)[:, :, 2] * half[:, None]  # (H, 3), centre to an end
+        rel = c_r[None, :, :] - c_h[:, None, :]  # (H, R, 3)
+        along = np.einsum("hrk,hk->hr", rel, axis) / np.maximum(half * half, 1e-12)[:, None]
+        t = np.clip(along, -1.0, 1.0) * (half > 0)[:, None]
+        closest = rel - t[:, :, None] * axis[:, None, :]
+        return np.linalg.norm(closest, axis=2) - radius[:, None] - m.geom_rbound[rob][None, :]
+
     def _pairs(self, beat: float, vel: np.ndarray | None) -> tuple[float, int, tuple[float, int, float, float]]:
         """The nearest pair below ``beat`` ``(distance, human geom)`` and, with ``vel``, the pair with the
         least ``d - S_p`` among moving robot geoms ``(margin, human geom, d, S_p)``; distances capped."""
@@ -245,32 +260,40 @@ class HumanProximityMonitor:
         best, best_g, worst = DISTANCE_CUTOFF, -1, (math.inf, -1, math.inf, 0.0)
         if hum.size == 0 or rob.size == 0:
             return best, best_g, worst
-        gap = np.linalg.norm(d.geom_xpos[hum][:, None, :] - d.geom_xpos[rob][None, :, :], axis=2)
-        lower = gap - m.geom_rbound[hum][:, None] - m.geom_rbound[rob][None, :]
-        limit = min(beat, DISTANCE_CUTOFF)
-        if vel is not None:
-            v_hum = float(np.linalg.norm(vel[hum], axis=1).max())
-            sp = self.policy.bound(max(float(np.linalg.norm(vel[rob], axis=1).max()), self.lookahead_speed), v_hum)
-            limit = max(limit, min(sp, DISTANCE_CUTOFF))
+        lower = self._lower_bounds(hum, rob)
+        limit = np.full(lower.shape, min(beat, DISTANCE_CUTOFF))
+        if vel is not None:  # each pair's protective distance at most, the robot at least at the look-ahead speed
+            p = self.policy
+            s_h = (np.linalg.norm(vel[hum], axis=1) if p.human_speed_mps is None
+                   else np.full(hum.size, p.human_speed_mps))
+            s_r = np.maximum(np.linalg.norm(vel[rob], axis=1), self.lookahead_speed)
+            sp = (s_h[:, None] * (p.reaction_time_s + p.stopping_time_s)
+                  + s_r[None, :] * (p.reaction_time_s + 0.5 * p.stopping_time_s) + p.margin_m)
+            limit = np.maximum(limit, np.minimum(sp, DISTANCE_CUTOFF))
             self.near = []
-        rest = self.policy.rest_speed_mps
+        rest2 = self.policy.rest_speed_mps ** 2
+        ft = self._fromto
         for i, j in zip(*np.nonzero(lower < limit), strict=True):
             gh, gr = int(hum[i]), int(rob[j])
-            dist = float(mujoco.mj_geomDistance(m, d, gh, gr, DISTANCE_CUTOFF, self._fromto))
+            dist = float(mujoco.mj_geomDistance(m, d, gh, gr, DISTANCE_CUTOFF, ft))
             if dist < best:
                 best, best_g = dist, gh
             if vel is None:
                 continue
-            n = self._fromto[0:3] - self._fromto[3:6]  # from the robot's nearest point to the human's
-            nn = float(np.linalg.norm(n))
-            n = n / nn if nn > 1e-9 else (d.geom_xpos[gh] - d.geom_xpos[gr]) / max(float(gap[i, j]), 1e-9)
-            v_h = max(0.0, -float(vel[gh] @ n))
+            hx, hy, hz, rx, ry, rz = ft.tolist()
+            n = (hx - rx, hy - ry, hz - rz)  # from the robot's nearest point to the human's
+            nn = math.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+            if nn <= 1e-9:  # touching: the direction between the geoms' centres
+                n = tuple((d.geom_xpos[gh] - d.geom_xpos[gr]).tolist())
+                nn = max(math.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]), 1e-9)
+            vh, vr = vel[gh].tolist(), vel[gr].tolist()
+            v_h = max(0.0, -(vh[0] * n[0] + vh[1] * n[1] + vh[2] * n[2]) / nn)
             self.near.append((dist, v_h))
-            if np.linalg.norm(vel[gr]) <= rest:
+            if vr[0] * vr[0] + vr[1] * vr[1] + vr[2] * vr[2] <= rest2:
                 continue
-            sp = self.policy.protective_distance(max(0.0, float(vel[gr] @ n)), v_h)
-            if dist - sp < worst[0]:
-                worst = (dist - sp, gh, dist, sp)
+            sp_ij = self.policy.protective_distance(max(0.0, (vr[0] * n[0] + vr[1] * n[1] + vr[2] * n[2]) / nn), v_h)
+            if dist - sp_ij < worst[0]:
+                worst = (dist - sp_ij, gh, dist, sp_ij)
         return best, best_g, worst
 
     def __call__(self, ep: Any) -> None:
