@@ -57,7 +57,7 @@ class HandoverRule:
     @property
     def pending(self) -> bool:
         """Whether the human still holds the object (the release has not happened)."""
-        return self.released_s is None and bool(self.ep.data.eq_active[self.player._handover_eq])
+        return self.released_s is None and bool(self.ep.data.eq_active[self.player.handover_eq])
 
     @property
     def exempt(self) -> frozenset[str]:

@@ -95,7 +95,8 @@ class HumanPlayer:
         self._k = 0  # control steps taken
         self._paused = 0  # of which the replay stood still, holding the object out
         self.released_at: float | None = None  # replay time of the handover's release [s]
-        self._handover_eq = None if self.handover is None else int(model.equality(weld_name(self.handover.obj)).id)
+        #: the weld of the offered object (None: no handover)
+        self.handover_eq = None if self.handover is None else int(model.equality(weld_name(self.handover.obj)).id)
 
     @property
     def holding_out(self) -> bool:
@@ -124,7 +125,7 @@ class HumanPlayer:
         if self.handover is None or self.released_at is not None:
             return
         self.released_at = min((self._k - self._paused) * self.dt, self.handover.t_hold)
-        self.data.eq_active[self._handover_eq] = 0
+        self.data.eq_active[self.handover_eq] = 0
 
     def hand_pose(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Mocap position [m] and quaternion at replay time ``t`` [s] (linear interpolation)."""

@@ -58,7 +58,7 @@ def test_the_replay_holds_the_cup_out_until_released_and_then_goes_on():
     held = ep.data.mocap_pos[player.mocap].copy()
     np.testing.assert_allclose(held, replay.points[np.searchsorted(replay.times, replay.handover.t_hold)], atol=0.02)
     player.release()
-    assert not player.holding_out and ep.data.eq_active[player._handover_eq] == 0
+    assert not player.holding_out and ep.data.eq_active[player.handover_eq] == 0
     while not player.finished:
         player.step()
     np.testing.assert_allclose(ep.data.mocap_pos[player.mocap], inst_rest(demo), atol=1e-6)
