@@ -2,9 +2,11 @@
 
 The human side is the body's safety capsules (hand, forearm, upper arm, torso:
 :mod:`sim.human_body`, collision group :data:`SAFETY_GROUP`) and every collision
-geom of an object the human holds now (its carry weld is active). The robot
-side is every collision geom of the arm, hand and fingers (a mounted tool
-included) and of the object the robot holds now (``Episode.robot_held``). The
+geom of an object the human holds now (the replayed human's carry weld is
+active: the human is kinematic, ``sim.human``). The robot side is every
+collision geom of the arm, hand and fingers (a mounted tool included) and of the
+object the robot holds now (``Episode.robot_held``: held by finger contacts
+only, never a weld). The
 capsules make no physical contact (contype = conaffinity = 0): a kinematic
 human has infinite mass and would shove the arm anywhere, and any touch fails
 the episode anyway, so a contact is geometric: a signed distance <= 0
@@ -96,15 +98,12 @@ class SeparationPolicy:
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise SimError(f"SeparationPolicy.{name} must be a finite number >= 0, got {v!r}")
 
-    def protective_distance(self, v_robot: float, v_human: float) -> float:
-        """S_p in [m] for the robot's speed toward the human and the human's toward the robot, in [m/s]."""
+    def protective_distance(self, v_robot: Any, v_human: Any) -> Any:
+        """S_p in [m] for the robot's speed toward the human and the human's toward the robot, in [m/s]
+        (floats, or arrays that broadcast)."""
         vh = v_human if self.human_speed_mps is None else self.human_speed_mps
         tr, ts = self.reaction_time_s, self.stopping_time_s
         return vh * (tr + ts) + v_robot * tr + 0.5 * v_robot * ts + self.margin_m
-
-    def bound(self, v_robot_max: float, v_human_max: float) -> float:
-        """An upper bound of :meth:`protective_distance` over pairs, from the largest speeds [m/s], in [m]."""
-        return self.protective_distance(v_robot_max, v_human_max)
 
 
 @dataclass(frozen=True)
@@ -115,11 +114,6 @@ class Violation:
     part: str
     distance: float
     required: float
-
-    def reason(self) -> str:
-        """One line for a record's failure reason."""
-        return (f"separation {self.distance:.3f} m < {self.required:.3f} m required to the human's {self.part} "
-                f"at t={self.time:.2f}s")
 
 
 def _collision_geoms(model: mujoco.MjModel, body: int) -> list[int]:
@@ -263,12 +257,9 @@ class HumanProximityMonitor:
         lower = self._lower_bounds(hum, rob)
         limit = np.full(lower.shape, min(beat, DISTANCE_CUTOFF))
         if vel is not None:  # each pair's protective distance at most, the robot at least at the look-ahead speed
-            p = self.policy
-            s_h = (np.linalg.norm(vel[hum], axis=1) if p.human_speed_mps is None
-                   else np.full(hum.size, p.human_speed_mps))
-            s_r = np.maximum(np.linalg.norm(vel[rob], axis=1), self.lookahead_speed)
-            sp = (s_h[:, None] * (p.reaction_time_s + p.stopping_time_s)
-                  + s_r[None, :] * (p.reaction_time_s + 0.5 * p.stopping_time_s) + p.margin_m)
+            s_h = np.linalg.norm(vel[hum], axis=1)[:, None]
+            s_r = np.maximum(np.linalg.norm(vel[rob], axis=1), self.lookahead_speed)[None, :]
+            sp = self.policy.protective_distance(s_r, s_h)
             limit = np.maximum(limit, np.minimum(sp, DISTANCE_CUTOFF))
             self.near = []
         rest2 = self.policy.rest_speed_mps ** 2

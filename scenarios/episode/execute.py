@@ -17,14 +17,12 @@ import numpy as np
 from scenarios.episode.score import tracking_rmse
 from scenarios.layout.instance import robot_duration
 from sim.episode import execute_plan
-from sim.safety import safety_reason
+from sim.safety import PREDICATE, SEPARATION_PREDICATE, safety_reason
 from sim.types import EpisodeResult, RobotPlan
 from tpinfer import Demonstration
 
-#: The predicates every protocol episode adds to its task's (``sim.safety.PREDICATE``,
-#: ``sim.safety.SEPARATION_PREDICATE``).
-SAFETY_PREDICATE = "no_contact_with_human"
-SEPARATION_PREDICATE = "separation_kept"
+#: The predicates every protocol episode adds to its task's: no contact, and the separation kept.
+SAFETY_PREDICATE, SEPARATION_PREDICATE = PREDICATE, SEPARATION_PREDICATE
 
 
 def execute_with_video(task: Any, demo: Demonstration, plan: RobotPlan, video: str | None, observers=(),

@@ -230,12 +230,13 @@ def _predict(bound: BoundMethod, test: Demonstration, known: dict[str, Frame], t
 
 
 def _plan(t: Task, test: Demonstration, train: list, pred: Prediction, t_obs: float, prefix_path: np.ndarray,
-          duration: float) -> tuple[RobotPlan, float, float]:
+          duration: float, *, waits: bool = False) -> tuple[RobotPlan, float, float]:
     """The first prediction's plan over ``duration`` [s] (:func:`scenarios.episode.plan.plan_duration`), its steps
     limited to the training's peak speed (:func:`scenarios.episode.plan.speed_limited`), with its wait
-    (:func:`hold_for_human`), the wait [s] and the seconds the speed limit added."""
+    (:func:`hold_for_human`; none for a human who ``waits`` for the robot: the controller's separation reaction
+    alone), the wait [s] and the seconds the speed limit added."""
     plan, slowed = speed_limited(t.robot_plan(pred.robot, pred.gripper, test, duration), training_peak_speed(train))
-    if t.human_replay(test).handover is not None:  # a handover: the controller's separation reaction alone
+    if waits:
         return plan, 0.0, slowed
     return (*_held(t, pred, t_obs, prefix_path, plan, train), slowed)
 
@@ -331,8 +332,10 @@ def online_fields(t: Task, bound: BoundMethod, train: list[Demonstration], test:
                float(phase), robot_duration_s=duration, robot_duration_source=source,
                demo_robot_duration_s=robot_duration(test))
     try:
-        plan, hold, slowed = _plan(t, test, train, pred, t_obs, human_prefix(test, t_obs, PARTIAL_RATE_HZ), duration)
-        updates = _updates(bound, test, known, t_obs, replan_hz, waits=t.human_replay(test).handover is not None)
+        waits = t.human_replay(test).handover is not None  # a handover: the human holds the object out for the robot
+        plan, hold, slowed = _plan(t, test, train, pred, t_obs, human_prefix(test, t_obs, PARTIAL_RATE_HZ), duration,
+                                   waits=waits)
+        updates = _updates(bound, test, known, t_obs, replan_hz, waits=waits)
         if updates:  # the blended predictions are held to the same speed limit (it only ever slows the plan)
             plan, more = speed_limited(replanned(plan, t_obs, updates), training_peak_speed(train))
             slowed += more
